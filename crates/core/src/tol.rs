@@ -17,9 +17,10 @@ pub const ANGLE_EPS_DEG: f64 = 1e-9;
 /// Relative tolerance for iterative solvers and fits where the issue gives none.
 pub const SOLVER_REL_TOL: f64 = 1e-12;
 
-/// Whether a triangle with edge vectors `e0 = b - a`, `e1 = c - a` and longest edge length² `lmax2`
-/// is degenerate by [`DEGENERATE_AREA_REL`].
+/// Whether a triangle with twice-area `twice_area` (the length of its edge cross product) and longest
+/// edge length² `lmax2` is degenerate by [`DEGENERATE_AREA_REL`]. NaN counts as degenerate.
 #[inline]
 pub fn is_degenerate_area(twice_area: f64, lmax2: f64) -> bool {
-    !(twice_area > 2.0 * DEGENERATE_AREA_REL * lmax2) || lmax2 == 0.0
+    let nondegenerate = twice_area > 2.0 * DEGENERATE_AREA_REL * lmax2 && lmax2 > 0.0;
+    !nondegenerate
 }

@@ -232,7 +232,10 @@ impl TriMesh {
             }
             _ => None,
         };
-        debug_assert!(self.labels.as_ref().is_none_or(|l| l.per_triangle.len() == nt + other.triangles.len()));
+        debug_assert!(self
+            .labels
+            .as_ref()
+            .is_none_or(|l| l.per_triangle.len() == nt + other.triangles.len()));
     }
 
     /// Keeps the triangles for which `keep[t]` is true (labels follow); vertices are untouched.
