@@ -1,0 +1,3 @@
+//! # jawcad-phantom
+//!
+//! Procedural, anatomically plausible test subjects with known truth.

@@ -1,0 +1,3 @@
+//! # jawcad-render
+//!
+//! An offscreen software renderer: meshes in colours, scalar colour maps with legends, to PNG.
