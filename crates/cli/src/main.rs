@@ -1,5 +1,72 @@
-//! The `jawcad` command-line tool: thin adapters over the jawcad libraries.
+//! The `jawcad` command-line tool: thin adapters over the jawcad libraries. Each subcommand parses
+//! its flags into the library's options struct, calls one library function and writes the result
+//! atomically (temporary file in the same folder, then rename), so a failed run leaves no output.
+
+mod cmd_bench;
+mod cmd_mesh;
+mod cmd_phantom;
+mod cmd_render;
+mod progress;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// jawcad: from patient data to a verified, manufacturable part.
+#[derive(Parser)]
+#[command(name = "jawcad", version, about, propagate_version = true)]
+struct Cli {
+    /// No progress bars (they are also hidden when stderr is not a terminal).
+    #[arg(long, short = 'q', global = true)]
+    quiet: bool,
+    /// Worker threads (default: all cores). Results are identical for every thread count.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Mesh checks, repair, distance and surface operations.
+    #[command(subcommand)]
+    Mesh(cmd_mesh::MeshCommand),
+    /// Procedural test subjects with known truth.
+    #[command(subcommand)]
+    Phantom(cmd_phantom::PhantomCommand),
+    /// Draw meshes offscreen to a PNG.
+    Render(cmd_render::RenderArgs),
+    /// Time the hot paths on generated inputs and print the figures.
+    Bench(cmd_bench::BenchArgs),
+    /// The main job on the built-in phantom: generate a mandible, write it and print its check report.
+    Demo(cmd_phantom::DemoArgs),
+}
+
+/// What every command gets besides its own flags.
+pub struct Ctx {
+    /// Progress bars off.
+    pub quiet: bool,
+}
+
+fn run(cli: Cli) -> Result<()> {
+    if let Some(n) = cli.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global()?;
+    }
+    let ctx = Ctx { quiet: cli.quiet };
+    match cli.command {
+        Command::Mesh(c) => cmd_mesh::run(c, &ctx),
+        Command::Phantom(c) => cmd_phantom::run(c, &ctx),
+        Command::Render(a) => cmd_render::run(a, &ctx),
+        Command::Bench(a) => cmd_bench::run(a, &ctx),
+        Command::Demo(a) => cmd_phantom::demo(a, &ctx),
+    }
+}
 
 fn main() {
-    println!("jawcad {}", jawcad_core::VERSION);
+    let cli = Cli::parse();
+    if let Err(e) = run(cli) {
+        // One line: the library errors already name the file, the place and the problem.
+        let msg = format!("{e:#}").replace('\n', " ");
+        eprintln!("jawcad: error: {msg}");
+        std::process::exit(1);
+    }
 }

@@ -24,3 +24,39 @@ pub fn is_degenerate_area(twice_area: f64, lmax2: f64) -> bool {
     let nondegenerate = twice_area > 2.0 * DEGENERATE_AREA_REL * lmax2 && lmax2 > 0.0;
     !nondegenerate
 }
+
+/// Smallest fraction of a grid edge (voxels) between an isosurface vertex and either end of its edge.
+/// A sample exactly at the iso value (an SDF sampled where the surface passes through a grid point)
+/// would otherwise put the vertices of several edges on that one grid point: geometrically coincident
+/// vertices and zero-area triangles. Moving a vertex by at most 0.1 % of a voxel is far below the
+/// interpolation error of marching cubes itself.
+pub const ISO_EDGE_T_MIN: f64 = 1e-3;
+
+/// Relative padding of BVH node boxes: each box grows by this times the mesh's largest absolute
+/// coordinate (mm). Closest points and ray hits computed in `f64` can land a few ulps outside the exact
+/// box of their triangle; the padding (about 10⁴ ulps) keeps box distances true lower bounds, so that
+/// BVH pruning never discards the triangle a brute-force search would pick.
+pub const BVH_BOX_PAD_REL: f64 = 1e-12;
+
+/// Step (mm) of the central differences that estimate the gradient of a signed-distance field
+/// (phantom landmark projection). With fields of unit slope evaluated in `f64` near 100 mm
+/// coordinates, 1e-4 mm balances truncation error (~h²·curvature) against round-off (~1e-16·100/h).
+pub const SDF_GRADIENT_STEP_MM: f64 = 1e-4;
+
+/// Relative determinant below which a quadric's 3×3 block counts as singular in quadric-error
+/// decimation (`|det A| < QEM_SINGULAR_REL · ‖A‖³`, Frobenius norm): the face planes around the
+/// edge are nearly parallel (flat or cylindrical region), the optimal point is ill-determined along
+/// the surface, and the optimum along the edge is used instead. 1e-6 means a condition number
+/// around 1e6 (planes within ~0.1° of each other) — well above round-off, below real curvature.
+pub const QEM_SINGULAR_REL: f64 = 1e-6;
+
+/// Largest absolute difference between the direction cosines (ImageOrientationPatient) of two slices
+/// that still counts as the same orientation, and the largest departure from orthonormality accepted
+/// from a file's direction cosines or NIfTI affine before it is re-orthonormalised. Scanners print
+/// direction cosines with 5–6 decimals; 1e-4 is a tenth of a millidegree's worth above that rounding.
+pub const DIRECTION_COSINE_EPS: f64 = 1e-4;
+
+/// Largest relative deviation of any slice-to-slice distance from the mean slice spacing for a DICOM
+/// series to count as uniformly spaced (positions are printed with limited decimals; 1 % of a 2 mm
+/// slice is 20 µm, well above rounding and well below a missing or duplicated slice).
+pub const SLICE_SPACING_REL_TOL: f64 = 1e-2;

@@ -1,1 +1,755 @@
-//! (module reserved; being written)
+//! A bounding-volume hierarchy over the triangles of a [`TriMesh`], for closest-point queries, ray
+//! casts and box-overlap queries.
+//!
+//! Construction: top-down binned surface-area heuristic (Wald, "On fast construction of SAH-based
+//! bounding volume hierarchies", IEEE Symposium on Interactive Ray Tracing 2007), 16 bins on each of
+//! the three axes, subtrees built in parallel. The tree depends only on the mesh, never on the thread
+//! count. Traversal: depth-first, nearer child first, with pruning against the best hit so far.
+//!
+//! The BVH is derived data: it keeps its own copy of the triangle corners (in the mesh's frame, mm),
+//! reordered so that each leaf's triangles are contiguous, and is `Send + Sync`.
+//!
+//! Ties are broken deterministically: among triangles at exactly the same (computed) distance or ray
+//! parameter, the one with the smallest triangle id wins, whatever the traversal order.
+
+use crate::query::{closest_point_triangle, ray_triangle};
+use crate::TriMesh;
+use jawcad_core::{tol, Aabb, Point3, Vector3};
+use rayon::prelude::*;
+
+/// Most triangles in a leaf.
+const MAX_LEAF: usize = 8;
+/// Ranges at most this long are always leaves.
+const MIN_SPLIT: usize = 3;
+/// Number of SAH bins per axis.
+const N_BINS: usize = 16;
+/// Relative cost of visiting a node against testing one triangle (SAH).
+const TRAVERSAL_COST: f64 = 1.0;
+/// Subtrees with fewer triangles than this are built on one thread.
+const PAR_BUILD_MIN: usize = 16_384;
+/// Initial capacity of traversal stacks (they grow if a pathological tree is deeper).
+const STACK: usize = 64;
+
+/// One node: its box and either two children (`count == 0`, children at `index` and `index + 1`) or
+/// a leaf with the triangles at positions `index .. index + count` of the BVH order.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Node {
+    pub(crate) min: [f64; 3],
+    pub(crate) max: [f64; 3],
+    pub(crate) index: u32,
+    pub(crate) count: u32,
+}
+
+impl Node {
+    #[inline(always)]
+    pub(crate) fn is_leaf(&self) -> bool {
+        self.count > 0
+    }
+
+    /// Squared distance from `p` to the box (0 inside).
+    #[inline(always)]
+    pub(crate) fn distance_squared(&self, p: &[f64; 3]) -> f64 {
+        let dx = (self.min[0] - p[0]).max(p[0] - self.max[0]).max(0.0);
+        let dy = (self.min[1] - p[1]).max(p[1] - self.max[1]).max(0.0);
+        let dz = (self.min[2] - p[2]).max(p[2] - self.max[2]).max(0.0);
+        dx * dx + dy * dy + dz * dz
+    }
+
+    #[inline(always)]
+    pub(crate) fn overlaps(&self, b: &Aabb) -> bool {
+        self.min[0] <= b.max.x
+            && b.min.x <= self.max[0]
+            && self.min[1] <= b.max.y
+            && b.min.y <= self.max[1]
+            && self.min[2] <= b.max.z
+            && b.min.z <= self.max[2]
+    }
+
+    #[inline(always)]
+    pub(crate) fn overlaps_node(&self, o: &Node) -> bool {
+        self.min[0] <= o.max[0]
+            && o.min[0] <= self.max[0]
+            && self.min[1] <= o.max[1]
+            && o.min[1] <= self.max[1]
+            && self.min[2] <= o.max[2]
+            && o.min[2] <= self.max[2]
+    }
+
+    /// Entry parameter of the ray into the box, or `INFINITY` when it misses within `[0, t_max]`.
+    #[inline(always)]
+    fn ray_entry(&self, o: &[f64; 3], inv: &[f64; 3], t_max: f64) -> f64 {
+        let mut t0 = 0.0f64;
+        let mut t1 = t_max;
+        for k in 0..3 {
+            let a = (self.min[k] - o[k]) * inv[k];
+            let b = (self.max[k] - o[k]) * inv[k];
+            // NaN (0 * inf: origin on a slab plane of a parallel ray) leaves the interval unchanged,
+            // which is conservative because boxes are padded.
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+        if t0 <= t1 {
+            t0
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The closest point of a mesh to a query point.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ClosestHit {
+    /// The closest point on the surface (mesh frame, mm).
+    pub point: Point3,
+    /// The triangle it lies on (smallest id among exact ties).
+    pub triangle: u32,
+    /// Squared distance from the query point (mm²).
+    pub distance_squared: f64,
+    /// Barycentric coordinates of `point` with respect to the triangle's corners in index order.
+    pub barycentric: [f64; 3],
+}
+
+impl ClosestHit {
+    /// Distance from the query point (mm).
+    pub fn distance(&self) -> f64 {
+        self.distance_squared.sqrt()
+    }
+}
+
+/// The nearest hit of a ray on a mesh.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct RayHit {
+    /// Ray parameter: `point = origin + t dir` (in units of `|dir|`).
+    pub t: f64,
+    /// The hit point (mesh frame, mm).
+    pub point: Point3,
+    /// The triangle hit (smallest id among exact ties).
+    pub triangle: u32,
+    /// Barycentric coordinates of `point` with respect to the triangle's corners in index order.
+    pub barycentric: [f64; 3],
+}
+
+/// A BVH over the triangles of a mesh (derived data; see the module documentation).
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    pub(crate) nodes: Vec<Node>,
+    /// Triangle corners in BVH order.
+    pub(crate) tris: Vec<[Point3; 3]>,
+    /// Original triangle id of each position in BVH order.
+    pub(crate) ids: Vec<u32>,
+}
+
+/// Per-triangle build data: box and centroid (the box centre).
+#[derive(Clone, Copy)]
+struct Prim {
+    min: [f64; 3],
+    max: [f64; 3],
+    c: [f64; 3],
+}
+
+#[derive(Clone, Copy)]
+struct Bin {
+    min: [f64; 3],
+    max: [f64; 3],
+    n: u32,
+}
+
+const EMPTY_BIN: Bin = Bin { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3], n: 0 };
+
+#[inline(always)]
+fn half_area(min: &[f64; 3], max: &[f64; 3]) -> f64 {
+    let dx = max[0] - min[0];
+    let dy = max[1] - min[1];
+    let dz = max[2] - min[2];
+    if dx < 0.0 {
+        return 0.0;
+    }
+    dx * dy + dy * dz + dz * dx
+}
+
+#[inline(always)]
+fn grow(min: &mut [f64; 3], max: &mut [f64; 3], bmin: &[f64; 3], bmax: &[f64; 3]) {
+    for k in 0..3 {
+        min[k] = min[k].min(bmin[k]);
+        max[k] = max[k].max(bmax[k]);
+    }
+}
+
+/// Bounds of a range: box of the triangles and box of their centroids.
+fn range_bounds(idx: &[u32], prims: &[Prim]) -> ([f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
+    let mut min = [f64::INFINITY; 3];
+    let mut max = [f64::NEG_INFINITY; 3];
+    let mut cmin = [f64::INFINITY; 3];
+    let mut cmax = [f64::NEG_INFINITY; 3];
+    for &i in idx {
+        let p = &prims[i as usize];
+        grow(&mut min, &mut max, &p.min, &p.max);
+        grow(&mut cmin, &mut cmax, &p.c, &p.c);
+    }
+    (min, max, cmin, cmax)
+}
+
+/// Decides how to split `idx` (SAH), partitions it in place and returns the split position, or
+/// `None` for a leaf. Also returns the node's box.
+fn split_range(idx: &mut [u32], prims: &[Prim], pad: f64) -> (Node, Option<usize>) {
+    let n = idx.len();
+    let (mut min, mut max, cmin, cmax) = range_bounds(idx, prims);
+    let area = half_area(&min, &max);
+    for k in 0..3 {
+        min[k] -= pad;
+        max[k] += pad;
+    }
+    let leaf = Node { min, max, index: 0, count: n as u32 };
+    if n <= MIN_SPLIT {
+        return (leaf, None);
+    }
+    // Binned SAH on all three axes.
+    let mut best: Option<(f64, usize, usize)> = None; // (cost, axis, bins on the left)
+    let mut bins = [[EMPTY_BIN; N_BINS]; 3];
+    let mut scale = [0.0; 3];
+    for k in 0..3 {
+        let ext = cmax[k] - cmin[k];
+        scale[k] = if ext > 0.0 { N_BINS as f64 / ext } else { 0.0 };
+    }
+    for &i in idx.iter() {
+        let p = &prims[i as usize];
+        for k in 0..3 {
+            if scale[k] == 0.0 {
+                continue;
+            }
+            let b = (((p.c[k] - cmin[k]) * scale[k]) as usize).min(N_BINS - 1);
+            let bin = &mut bins[k][b];
+            bin.n += 1;
+            grow(&mut bin.min, &mut bin.max, &p.min, &p.max);
+        }
+    }
+    for k in 0..3 {
+        if scale[k] == 0.0 {
+            continue;
+        }
+        let mut right_cost = [0.0f64; N_BINS];
+        let mut rmin = [f64::INFINITY; 3];
+        let mut rmax = [f64::NEG_INFINITY; 3];
+        let mut rn = 0u32;
+        for b in (1..N_BINS).rev() {
+            let bin = &bins[k][b];
+            grow(&mut rmin, &mut rmax, &bin.min, &bin.max);
+            rn += bin.n;
+            right_cost[b] = half_area(&rmin, &rmax) * rn as f64;
+        }
+        let mut lmin = [f64::INFINITY; 3];
+        let mut lmax = [f64::NEG_INFINITY; 3];
+        let mut ln = 0u32;
+        for b in 0..N_BINS - 1 {
+            let bin = &bins[k][b];
+            grow(&mut lmin, &mut lmax, &bin.min, &bin.max);
+            ln += bin.n;
+            if ln == 0 || ln as usize == n {
+                continue;
+            }
+            let cost = half_area(&lmin, &lmax) * ln as f64 + right_cost[b + 1];
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, k, b + 1));
+            }
+        }
+    }
+    match best {
+        Some((cost, axis, left_bins)) => {
+            let split_cost = TRAVERSAL_COST * area + cost;
+            if n <= MAX_LEAF && split_cost >= area * n as f64 {
+                return (leaf, None);
+            }
+            let (c0, s) = (cmin[axis], scale[axis]);
+            let goes_left =
+                |i: u32| ((((prims[i as usize].c[axis] - c0) * s) as usize).min(N_BINS - 1)) < left_bins;
+            let mid = partition(idx, goes_left);
+            (leaf, Some(mid))
+        }
+        None => {
+            // All centroids coincide: halve by position (only reached for n > MIN_SPLIT).
+            if n <= MAX_LEAF {
+                (leaf, None)
+            } else {
+                (leaf, Some(n / 2))
+            }
+        }
+    }
+}
+
+/// In-place partition; returns the number of elements for which `left` holds (they come first).
+fn partition(idx: &mut [u32], left: impl Fn(u32) -> bool) -> usize {
+    let mut i = 0;
+    let mut j = idx.len();
+    while i < j {
+        if left(idx[i]) {
+            i += 1;
+        } else {
+            j -= 1;
+            idx.swap(i, j);
+        }
+    }
+    i
+}
+
+/// Builds the subtree of `idx` (positions `base ..` of the BVH order) on one thread. The returned
+/// nodes have their root at 0 and child indices relative to it.
+fn build_seq(idx: &mut [u32], base: usize, prims: &[Prim], pad: f64) -> Vec<Node> {
+    let mut out = Vec::with_capacity(2 * idx.len() / 3 + 1);
+    out.push(Node { min: [0.0; 3], max: [0.0; 3], index: 0, count: 0 });
+    let mut todo: Vec<(usize, usize, usize)> = vec![(0, 0, idx.len())];
+    while let Some((node, s, e)) = todo.pop() {
+        let (mut nd, split) = split_range(&mut idx[s..e], prims, pad);
+        match split {
+            None => {
+                nd.index = (base + s) as u32;
+            }
+            Some(m) => {
+                let l = out.len();
+                out.push(nd);
+                out.push(nd);
+                nd.index = l as u32;
+                nd.count = 0;
+                todo.push((l + 1, s + m, e));
+                todo.push((l, s, s + m));
+            }
+        }
+        out[node] = nd;
+    }
+    out
+}
+
+/// Builds in parallel: large ranges are split here and their halves built with `rayon::join`; the
+/// result is the same node array a sequential build of the same splits gives, up to layout.
+fn build_par(idx: &mut [u32], base: usize, prims: &[Prim], pad: f64) -> Vec<Node> {
+    if idx.len() < PAR_BUILD_MIN {
+        return build_seq(idx, base, prims, pad);
+    }
+    let (mut root, split) = split_range(idx, prims, pad);
+    let Some(m) = split else {
+        root.index = base as u32;
+        return vec![root];
+    };
+    let (li, ri) = idx.split_at_mut(m);
+    let (l, r) = rayon::join(|| build_par(li, base, prims, pad), || build_par(ri, base + m, prims, pad));
+    // Layout: [root, l.root, r.root, l.rest.., r.rest..].
+    let mut out = Vec::with_capacity(1 + l.len() + r.len());
+    root.index = 1;
+    root.count = 0;
+    out.push(root);
+    let shift = |mut nd: Node, off: u32| {
+        if !nd.is_leaf() {
+            nd.index += off;
+        }
+        nd
+    };
+    let l_off = 2u32; // l's node k >= 1 goes to k + 2
+    let r_off = (l.len() + 1) as u32; // r's node k >= 1 goes to k + l.len() + 1
+    out.push(shift(l[0], l_off));
+    out.push(shift(r[0], r_off));
+    out.extend(l[1..].iter().map(|&nd| shift(nd, l_off)));
+    out.extend(r[1..].iter().map(|&nd| shift(nd, r_off)));
+    out
+}
+
+/// Interleaves the low 21 bits of three integers (x in bit 0).
+#[inline]
+fn morton3(x: u64, y: u64, z: u64) -> u64 {
+    fn spread(mut v: u64) -> u64 {
+        v &= 0x1f_ffff;
+        v = (v | v << 32) & 0x1f00000000ffff;
+        v = (v | v << 16) & 0x1f0000ff0000ff;
+        v = (v | v << 8) & 0x100f00f00f00f00f;
+        v = (v | v << 4) & 0x10c30c30c30c30c3;
+        v = (v | v << 2) & 0x1249249249249249;
+        v
+    }
+    spread(x) | spread(y) << 1 | spread(z) << 2
+}
+
+#[inline(always)]
+fn arr(p: &Point3) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+/// The best hit so far of a closest-point search, ordered by (distance², triangle id).
+#[derive(Clone, Copy)]
+struct Best {
+    d2: f64,
+    pos: u32,
+    id: u32,
+    point: Point3,
+    bary: [f64; 3],
+}
+
+impl Bvh {
+    /// Builds the BVH of `mesh` (deterministic; parallel for large meshes). An empty mesh gives an
+    /// empty BVH whose queries return `None`.
+    pub fn build(mesh: &TriMesh) -> Bvh {
+        let n = mesh.n_triangles();
+        if n == 0 {
+            return Bvh { nodes: Vec::new(), tris: Vec::new(), ids: Vec::new() };
+        }
+        let pos = mesh.positions();
+        let tri = mesh.triangles();
+        let scale = pos.iter().fold(0.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()).max(p.z.abs()));
+        let pad = tol::BVH_BOX_PAD_REL * scale.max(1.0);
+        let prims: Vec<Prim> = tri
+            .par_iter()
+            .map(|t| {
+                let a = arr(&pos[t[0] as usize]);
+                let b = arr(&pos[t[1] as usize]);
+                let c = arr(&pos[t[2] as usize]);
+                let mut min = a;
+                let mut max = a;
+                grow(&mut min, &mut max, &b, &b);
+                grow(&mut min, &mut max, &c, &c);
+                let c = [0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1]), 0.5 * (min[2] + max[2])];
+                Prim { min, max, c }
+            })
+            .collect();
+        let mut idx: Vec<u32> = (0..n as u32).collect();
+        let nodes = build_par(&mut idx, 0, &prims, pad);
+        let tris: Vec<[Point3; 3]> = idx
+            .par_iter()
+            .map(|&i| {
+                let t = tri[i as usize];
+                [pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]]
+            })
+            .collect();
+        Bvh { nodes, tris, ids: idx }
+    }
+
+    /// Number of triangles.
+    pub fn n_triangles(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Number of nodes (for statistics).
+    pub fn n_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The box of the whole mesh (padded slightly, see the module documentation); `None` when empty.
+    pub fn bounds(&self) -> Option<Aabb> {
+        self.nodes.first().map(|n| Aabb {
+            min: Point3::new(n.min[0], n.min[1], n.min[2]),
+            max: Point3::new(n.max[0], n.max[1], n.max[2]),
+        })
+    }
+
+    /// The closest point of the surface to `p`; `None` only for an empty mesh.
+    pub fn closest_point(&self, p: &Point3) -> Option<ClosestHit> {
+        self.closest_point_within(p, f64::INFINITY)
+    }
+
+    /// The closest point of the surface to `p` if it is at distance² at most `max_d2` (mm²).
+    pub fn closest_point_within(&self, p: &Point3, max_d2: f64) -> Option<ClosestHit> {
+        let mut best = Best { d2: max_d2, pos: u32::MAX, id: u32::MAX, point: *p, bary: [0.0; 3] };
+        self.closest_search(p, &mut best, &mut Vec::new());
+        (best.pos != u32::MAX).then(|| ClosestHit {
+            point: best.point,
+            triangle: best.id,
+            distance_squared: best.d2,
+            barycentric: best.bary,
+        })
+    }
+
+    /// Closest points of many query points, in parallel; `out[i]` answers `ps[i]`. Identical to calling
+    /// [`Bvh::closest_point`] on each point, whatever the thread count.
+    pub fn closest_points(&self, ps: &[Point3]) -> Vec<Option<ClosestHit>> {
+        let mut out = vec![None; ps.len()];
+        self.closest_points_into(ps, &mut out);
+        out
+    }
+
+    /// [`Bvh::closest_points`] into a caller's buffer: `out[i]` answers `ps[i]` for
+    /// `i < min(ps.len(), out.len())`; other entries are left untouched.
+    ///
+    /// The queries are processed in Morton (Z-curve) order of their positions, in fixed-size chunks,
+    /// each query seeded with the previous query's triangle: neighbouring queries then reuse the same
+    /// cached nodes and start with a tight bound. Ties are broken by triangle id, so every answer is
+    /// the one [`Bvh::closest_point`] gives.
+    pub fn closest_points_into(&self, ps: &[Point3], out: &mut [Option<ClosestHit>]) {
+        const CHUNK: usize = 256;
+        let n = ps.len().min(out.len());
+        let Some(root) = self.nodes.first() else {
+            out[..n].iter_mut().for_each(|o| *o = None);
+            return;
+        };
+        // Morton keys over the mesh's box (points outside are clamped onto it).
+        let lo = root.min;
+        let ext = [root.max[0] - lo[0], root.max[1] - lo[1], root.max[2] - lo[2]];
+        let scale: [f64; 3] = std::array::from_fn(|k| if ext[k] > 0.0 { 1048575.0 / ext[k] } else { 0.0 });
+        let mut order: Vec<(u64, u32)> = ps[..n]
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let q = |v: f64, k: usize| ((v - lo[k]) * scale[k]).clamp(0.0, 1048575.0) as u64;
+                (morton3(q(p.x, 0), q(p.y, 1), q(p.z, 2)), i as u32)
+            })
+            .collect();
+        order.par_sort_unstable();
+        let sorted: Vec<Option<ClosestHit>> = order
+            .par_chunks(CHUNK)
+            .flat_map_iter(|chunk| {
+                let mut prev: Option<u32> = None;
+                let mut stack = Vec::with_capacity(STACK);
+                chunk
+                    .iter()
+                    .map(|&(_, i)| {
+                        let h = self.closest_seeded(&ps[i as usize], prev, &mut stack);
+                        prev = h.map(|h| h.pos);
+                        h.map(|h| ClosestHit {
+                            point: h.point,
+                            triangle: h.id,
+                            distance_squared: h.d2,
+                            barycentric: h.bary,
+                        })
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        for (&(_, i), h) in order.iter().zip(sorted) {
+            out[i as usize] = h;
+        }
+    }
+
+    /// Closest search that starts from the triangle at BVH position `seed` (the previous query's
+    /// answer): a close upper bound prunes most of the tree. Ties are still broken by id, so the
+    /// answer equals the unseeded one.
+    #[inline]
+    fn closest_seeded(&self, p: &Point3, seed: Option<u32>, stack: &mut Vec<(u32, f64)>) -> Option<Best> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut best = Best { d2: f64::INFINITY, pos: u32::MAX, id: u32::MAX, point: *p, bary: [0.0; 3] };
+        if let Some(s) = seed {
+            let [a, b, c] = &self.tris[s as usize];
+            let r = closest_point_triangle(p, a, b, c);
+            best = Best {
+                d2: r.distance_squared,
+                pos: s,
+                id: self.ids[s as usize],
+                point: r.point,
+                bary: r.barycentric,
+            };
+        }
+        self.closest_search(p, &mut best, stack);
+        Some(best)
+    }
+
+    /// Depth-first closest-point search, nearer child first, improving `best` in place.
+    #[inline]
+    fn closest_search(&self, p: &Point3, best: &mut Best, stack: &mut Vec<(u32, f64)>) {
+        let Some(root) = self.nodes.first() else { return };
+        let pa = arr(p);
+        if root.distance_squared(&pa) > best.d2 {
+            return;
+        }
+        stack.clear();
+        let mut node = 0u32;
+        loop {
+            let nd = &self.nodes[node as usize];
+            if nd.is_leaf() {
+                let s = nd.index as usize;
+                for k in s..s + nd.count as usize {
+                    let [a, b, c] = &self.tris[k];
+                    let r = closest_point_triangle(p, a, b, c);
+                    if r.distance_squared <= best.d2 {
+                        let id = self.ids[k];
+                        if r.distance_squared < best.d2 || id < best.id {
+                            *best = Best {
+                                d2: r.distance_squared,
+                                pos: k as u32,
+                                id,
+                                point: r.point,
+                                bary: r.barycentric,
+                            };
+                        }
+                    }
+                }
+            } else {
+                let l = nd.index;
+                let dl = self.nodes[l as usize].distance_squared(&pa);
+                let dr = self.nodes[l as usize + 1].distance_squared(&pa);
+                let (near, dn, far, df) = if dl <= dr { (l, dl, l + 1, dr) } else { (l + 1, dr, l, dl) };
+                if dn <= best.d2 {
+                    if df <= best.d2 {
+                        stack.push((far, df));
+                    }
+                    node = near;
+                    continue;
+                }
+            }
+            // Pop the next node that can still hold a better hit.
+            loop {
+                let Some((n, d)) = stack.pop() else { return };
+                if d <= best.d2 {
+                    node = n;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// The nearest hit of the ray `origin + t dir`, `0 <= t <= max_t` (both faces count). `dir` need not
+    /// be unit length; `t` is in units of `|dir|`. `None` when nothing is hit or `dir` is zero.
+    pub fn ray_cast(&self, origin: &Point3, dir: &Vector3, max_t: f64) -> Option<RayHit> {
+        let root = self.nodes.first()?;
+        if dir.norm_squared() == 0.0 || max_t.is_nan() {
+            return None;
+        }
+        let o = arr(origin);
+        let inv = [1.0 / dir.x, 1.0 / dir.y, 1.0 / dir.z];
+        let mut best_t = max_t;
+        let mut best: Option<(u32, [f64; 3])> = None;
+        let mut best_id = u32::MAX;
+        if root.ray_entry(&o, &inv, best_t) == f64::INFINITY {
+            return None;
+        }
+        let mut stack: Vec<(u32, f64)> = Vec::with_capacity(STACK);
+        let mut node = 0u32;
+        loop {
+            let nd = &self.nodes[node as usize];
+            if nd.is_leaf() {
+                let s = nd.index as usize;
+                for k in s..s + nd.count as usize {
+                    let [a, b, c] = &self.tris[k];
+                    if let Some(h) = ray_triangle(origin, dir, a, b, c, 0.0, best_t) {
+                        let id = self.ids[k];
+                        if h.t < best_t || best.is_none() || id < best_id {
+                            best_t = h.t;
+                            best_id = id;
+                            best = Some((id, h.barycentric));
+                        }
+                    }
+                }
+            } else {
+                let l = nd.index;
+                let tl = self.nodes[l as usize].ray_entry(&o, &inv, best_t);
+                let tr = self.nodes[l as usize + 1].ray_entry(&o, &inv, best_t);
+                let (near, tn, far, tf) = if tl <= tr { (l, tl, l + 1, tr) } else { (l + 1, tr, l, tl) };
+                if tn <= best_t {
+                    if tf <= best_t {
+                        stack.push((far, tf));
+                    }
+                    node = near;
+                    continue;
+                }
+            }
+            loop {
+                let Some((n, t)) = stack.pop() else {
+                    return best.map(|(id, bary)| RayHit {
+                        t: best_t,
+                        point: origin + dir * best_t,
+                        triangle: id,
+                        barycentric: bary,
+                    });
+                };
+                if t <= best_t {
+                    node = n;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Calls `f` with the id of every triangle whose bounding box overlaps `aabb` (touching counts),
+    /// in traversal order.
+    pub fn for_each_overlapping(&self, aabb: &Aabb, mut f: impl FnMut(u32)) {
+        if self.nodes.is_empty() || aabb.is_empty() {
+            return;
+        }
+        let mut stack: Vec<u32> = Vec::with_capacity(STACK);
+        stack.push(0);
+        while let Some(n) = stack.pop() {
+            let nd = &self.nodes[n as usize];
+            if !nd.overlaps(aabb) {
+                continue;
+            }
+            if nd.is_leaf() {
+                let s = nd.index as usize;
+                for k in s..s + nd.count as usize {
+                    let [a, b, c] = &self.tris[k];
+                    let tb = Aabb { min: a.inf(b).inf(c), max: a.sup(b).sup(c) };
+                    if tb.intersects(aabb) {
+                        f(self.ids[k]);
+                    }
+                }
+            } else {
+                stack.push(nd.index + 1);
+                stack.push(nd.index);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(n: usize) -> TriMesh {
+        // A wavy n×n grid over [0, n]² (mm).
+        let mut p = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (i as f64, j as f64);
+                p.push(Point3::new(x, y, (0.7 * x).sin() * (0.4 * y).cos()));
+            }
+        }
+        let mut t = Vec::new();
+        let w = (n + 1) as u32;
+        for j in 0..n as u32 {
+            for i in 0..n as u32 {
+                let a = j * w + i;
+                t.push([a, a + 1, a + w + 1]);
+                t.push([a, a + w + 1, a + w]);
+            }
+        }
+        TriMesh::new(p, t).unwrap()
+    }
+
+    #[test]
+    fn every_triangle_is_in_exactly_one_leaf() {
+        let m = grid(40);
+        let b = Bvh::build(&m);
+        let mut seen = vec![0u32; m.n_triangles()];
+        for nd in b.nodes.iter().filter(|n| n.is_leaf()) {
+            for k in nd.index..nd.index + nd.count {
+                seen[b.ids[k as usize] as usize] += 1;
+            }
+        }
+        assert!(seen.iter().all(|&s| s == 1));
+    }
+
+    #[test]
+    fn bvh_closest_point_equals_brute_force_exactly() {
+        let m = grid(30);
+        let b = Bvh::build(&m);
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let ps: Vec<Point3> = (0..500)
+            .map(|_| Point3::new(rnd() * 34.0 - 2.0, rnd() * 34.0 - 2.0, rnd() * 6.0 - 3.0))
+            .collect();
+        let batch = b.closest_points(&ps);
+        for (p, h) in ps.iter().zip(&batch) {
+            let mut bd = f64::INFINITY;
+            let mut bt = u32::MAX;
+            for t in 0..m.n_triangles() {
+                let [x, y, z] = m.triangle(t);
+                let r = closest_point_triangle(p, &x, &y, &z);
+                if r.distance_squared < bd {
+                    bd = r.distance_squared;
+                    bt = t as u32;
+                }
+            }
+            let h1 = b.closest_point(p).unwrap();
+            assert_eq!(h1.distance_squared, bd);
+            assert_eq!(h1.triangle, bt);
+            assert_eq!(h.unwrap(), h1);
+        }
+    }
+}

@@ -1,1 +1,976 @@
-//! (module reserved; being written)
+//! Quadric-error edge-collapse decimation.
+//!
+//! Method: M. Garland and P. S. Heckbert, "Surface simplification using quadric error metrics",
+//! SIGGRAPH 1997: every vertex carries the area-weighted sum of the squared-distance quadrics of
+//! its faces' planes; an edge collapses to the point minimising the summed quadric (solved from
+//! the 3×3 system when it is well conditioned, otherwise the optimum along the edge). The cost used
+//! for ordering and for `max_error_mm` is the quadric error divided by the accumulated area, i.e. a
+//! mean squared distance (mm²) to the original face planes, as in meshoptimizer.
+//!
+//! Scheduling follows meshoptimizer's `simplify` (A. Kapoulkine): instead of one global heap,
+//! the work proceeds in passes. Each pass ranks every edge in parallel, sorts the cheap ones, and
+//! greedily collapses them in cost order, skipping an edge when either endpoint already took part
+//! in a collapse during the pass (so each ranking stays exact for the edges that are collapsed),
+//! until the pass has removed its share of triangles or reached 1.5× the cost of the goal-ranked
+//! edge. All topology and flip checks use the current state, so the result is the same as a serial
+//! greedy with this order, independent of the thread count.
+//!
+//! Guarantees, for every collapse: the link condition holds (Dey et al. 1999; the common
+//! neighbours of the two endpoints are exactly the vertices opposite the edge), no opposite vertex
+//! drops below valence 3 (interior) or 2 (boundary), and no remaining triangle around the edge
+//! changes its normal by more than `max_normal_change_deg` or becomes degenerate. A closed
+//! 2-manifold therefore stays a closed 2-manifold with no flipped triangle. Non-manifold vertices
+//! of the input (several fans, an edge in three triangles, inconsistent orientation) are never
+//! moved. Boundary: [`BoundaryPolicy::Locked`] never moves a boundary vertex;
+//! [`BoundaryPolicy::Preserve`] collapses along boundary edges, held to the boundary by
+//! perpendicular constraint quadrics (Garland & Heckbert §6).
+//!
+//! Frame: the output is in the input's frame; internally coordinates are taken relative to the
+//! bounding-box centre, which keeps the quadrics well scaled far from the origin.
+
+use crate::smooth::BoundaryPolicy;
+use crate::{MeshError, TriMesh};
+use jawcad_core::{tol, Point3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering::Relaxed};
+
+/// How far to decimate.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum DecimateTarget {
+    /// Stop at this many triangles or fewer (a closed mesh always has an even count; the result
+    /// is exact when the target is reachable by 2-triangle collapses).
+    Triangles(usize),
+    /// Stop at this fraction of the input triangle count, in (0, 1].
+    Ratio(f64),
+}
+
+/// Options of [`decimate`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DecimateOptions {
+    /// How far to decimate.
+    pub target: DecimateTarget,
+    /// Boundary handling.
+    pub boundary: BoundaryPolicy,
+    /// Stop before any collapse whose error (root mean squared distance to the original face
+    /// planes around it, mm) exceeds this; `None`: only the target stops.
+    pub max_error_mm: Option<f64>,
+    /// A collapse is rejected when it would turn any remaining triangle's normal by more than this
+    /// (degrees, in (0, 90]); 90 rejects exactly the flips.
+    pub max_normal_change_deg: f64,
+}
+
+impl DecimateOptions {
+    /// Decimate to `n` triangles, boundary locked, no error bound, normals may turn by up to 60°.
+    pub fn to_triangles(n: usize) -> Self {
+        DecimateOptions {
+            target: DecimateTarget::Triangles(n),
+            boundary: BoundaryPolicy::Locked,
+            max_error_mm: None,
+            max_normal_change_deg: 60.0,
+        }
+    }
+
+    /// Decimate to the fraction `r` of the input triangles, otherwise as [`Self::to_triangles`].
+    pub fn to_ratio(r: f64) -> Self {
+        DecimateOptions { target: DecimateTarget::Ratio(r), ..Self::to_triangles(0) }
+    }
+}
+
+/// What [`decimate`] did.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DecimateReport {
+    /// Input triangles.
+    pub triangles_in: usize,
+    /// Output triangles.
+    pub triangles_out: usize,
+    /// Input vertices.
+    pub vertices_in: usize,
+    /// Output vertices (unreferenced vertices are dropped).
+    pub vertices_out: usize,
+    /// The triangle count asked for.
+    pub target_triangles: usize,
+    /// Whether the output has no more than `target_triangles` triangles.
+    pub target_reached: bool,
+    /// Edge collapses performed.
+    pub collapses: usize,
+    /// Collapses rejected because a triangle would flip, turn too far or degenerate.
+    pub rejected_flip: usize,
+    /// Collapses rejected by the link condition or valence limits.
+    pub rejected_topology: usize,
+    /// Ranking passes.
+    pub passes: usize,
+    /// Vertices never moved because they are non-manifold in the input.
+    pub nonmanifold_vertices: usize,
+    /// Largest error (root mean squared plane distance, mm) of any collapse performed.
+    pub max_collapse_error_mm: f64,
+}
+
+const BOUNDARY: u8 = 1;
+const LOCKED: u8 = 2;
+/// Weight of the boundary-constraint planes relative to face area (per unit edge length²):
+/// Garland & Heckbert suggest a large penalty so the boundary moves little.
+const BOUNDARY_WEIGHT: f64 = 10.0;
+/// Largest neighbour list a collapse examines; beyond it the collapse is rejected (topology).
+const MAX_FAN: usize = 96;
+/// Spatial blocks per axis for the visiting order of collapses.
+const BLOCKS_PER_AXIS: usize = 16;
+/// Blocks per axis of one parallel region (so 4³ = 64 regions).
+const RBLOCKS: usize = 4;
+const N_REGIONS: usize = (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS);
+
+/// A symmetric 4×4 quadric `[A b; bᵀ c]` stored as its 10 distinct entries, plus the weight
+/// (area) accumulated into it.
+#[derive(Clone, Copy, Default)]
+struct Quadric {
+    m: [f64; 10],
+    w: f64,
+}
+
+impl Quadric {
+    /// `w · (n·x + d)²` for a unit normal `n`.
+    #[inline]
+    fn plane(n: [f64; 3], d: f64, w: f64) -> Self {
+        let [a, b, c] = n;
+        Quadric {
+            m: [
+                w * a * a,
+                w * a * b,
+                w * a * c,
+                w * a * d,
+                w * b * b,
+                w * b * c,
+                w * b * d,
+                w * c * c,
+                w * c * d,
+                w * d * d,
+            ],
+            w,
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, o: &Quadric) {
+        for k in 0..10 {
+            self.m[k] += o.m[k];
+        }
+        self.w += o.w;
+    }
+
+    #[inline]
+    fn sum(&self, o: &Quadric) -> Quadric {
+        let mut q = *self;
+        q.add(o);
+        q
+    }
+
+    #[inline]
+    fn eval(&self, p: [f64; 3]) -> f64 {
+        let m = &self.m;
+        let [x, y, z] = p;
+        x * (m[0] * x + 2.0 * (m[1] * y + m[2] * z + m[3]))
+            + y * (m[4] * y + 2.0 * (m[5] * z + m[6]))
+            + z * (m[7] * z + 2.0 * m[8])
+            + m[9]
+    }
+
+    /// The minimiser of the quadric when its 3×3 block is well conditioned.
+    #[inline]
+    fn optimum(&self) -> Option<[f64; 3]> {
+        let m = &self.m;
+        let (a00, a01, a02, a11, a12, a22) = (m[0], m[1], m[2], m[4], m[5], m[7]);
+        let c00 = a11 * a22 - a12 * a12;
+        let c01 = a02 * a12 - a01 * a22;
+        let c02 = a01 * a12 - a02 * a11;
+        let det = a00 * c00 + a01 * c01 + a02 * c02;
+        let fro2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12);
+        let fro3 = fro2 * fro2.sqrt();
+        if !(det.abs() > tol::QEM_SINGULAR_REL * fro3) {
+            return None;
+        }
+        let c11 = a00 * a22 - a02 * a02;
+        let c12 = a01 * a02 - a00 * a12;
+        let c22 = a00 * a11 - a01 * a01;
+        let (b0, b1, b2) = (-m[3], -m[6], -m[8]);
+        let inv = 1.0 / det;
+        Some([
+            (c00 * b0 + c01 * b1 + c02 * b2) * inv,
+            (c01 * b0 + c11 * b1 + c12 * b2) * inv,
+            (c02 * b0 + c12 * b1 + c22 * b2) * inv,
+        ])
+    }
+}
+
+#[inline]
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// Compressed vertex → triangle incidence of the current triangles.
+struct Incidence {
+    off: Vec<u32>,
+    tri: Vec<u32>,
+    cursor: Vec<u32>,
+}
+
+impl Incidence {
+    fn new(n: usize) -> Self {
+        Incidence { off: vec![0; n + 1], tri: Vec::new(), cursor: vec![0; n] }
+    }
+
+    fn rebuild(&mut self, tris: &[[u32; 3]]) {
+        let n = self.cursor.len();
+        self.off.iter_mut().for_each(|o| *o = 0);
+        for t in tris {
+            for &v in t {
+                self.off[v as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            self.off[i + 1] += self.off[i];
+        }
+        self.cursor.copy_from_slice(&self.off[..n]);
+        self.tri.resize(self.off[n] as usize, 0);
+        for (ti, t) in tris.iter().enumerate() {
+            for &v in t {
+                let c = &mut self.cursor[v as usize];
+                self.tri[*c as usize] = ti as u32;
+                *c += 1;
+            }
+        }
+    }
+
+    #[inline]
+    fn of(&self, v: u32) -> &[u32] {
+        &self.tri[self.off[v as usize] as usize..self.off[v as usize + 1] as usize]
+    }
+}
+
+/// The corner after and before `v` in triangle `t` (`t` must contain `v`).
+#[inline]
+fn next_prev(t: [u32; 3], v: u32) -> (u32, u32) {
+    if t[0] == v {
+        (t[1], t[2])
+    } else if t[1] == v {
+        (t[2], t[0])
+    } else {
+        (t[0], t[1])
+    }
+}
+
+/// Classifies vertex `v`: flags and valence (number of distinct neighbours), from its fan.
+fn classify(v: u32, tris: &[[u32; 3]], inc: &Incidence) -> (u8, u32) {
+    let fan = inc.of(v);
+    if fan.is_empty() {
+        return (LOCKED, 0);
+    }
+    if fan.len() > MAX_FAN {
+        return (LOCKED, 0);
+    }
+    let mut buf = [(0u32, 0u32); MAX_FAN];
+    for (i, &t) in fan.iter().enumerate() {
+        let tr = tris[t as usize];
+        if tr[0] == tr[1] || tr[1] == tr[2] || tr[0] == tr[2] {
+            return (LOCKED, 0);
+        }
+        buf[i] = next_prev(tr, v);
+    }
+    let np = &buf[..fan.len()];
+    // Manifold: no two triangles share a `next` (or a `prev`).
+    for i in 0..np.len() {
+        for j in 0..i {
+            if np[i].0 == np[j].0 || np[i].1 == np[j].1 {
+                return (LOCKED, 0);
+            }
+        }
+    }
+    // Walk the fan: from (v, n, p) go to the triangle whose `next` is p. An open fan starts at
+    // the triangle without predecessor (no triangle's `prev` is its `next`).
+    let k = np.len();
+    let start = (0..k).find(|&i| !np.iter().any(|q| q.1 == np[i].0));
+    let boundary = start.is_some();
+    let s0 = start.unwrap_or(0);
+    let mut cur = s0;
+    let mut steps = 1;
+    loop {
+        let p = np[cur].1;
+        match np.iter().position(|q| q.0 == p) {
+            None if boundary => break,
+            Some(nx) if nx == s0 && !boundary => break,
+            Some(nx) if nx != s0 => {
+                cur = nx;
+                steps += 1;
+                if steps > k {
+                    return (LOCKED, 0);
+                }
+            }
+            _ => return (LOCKED, 0),
+        }
+    }
+    if steps != np.len() {
+        return (LOCKED, 0);
+    }
+    if boundary {
+        (BOUNDARY, np.len() as u32 + 1)
+    } else {
+        (0, np.len() as u32)
+    }
+}
+
+/// Working state of one decimation. Fields read and written during the greedy phase are atomics
+/// (relaxed loads and stores compile to plain moves) so that spatial regions can run on several
+/// threads; a collapse only ever touches vertices of its own region, so no two threads access the
+/// same element and the outcome does not depend on scheduling.
+struct State {
+    /// Positions, 3 `f64` bit patterns per vertex, relative to the bounding-box centre.
+    pos: Vec<AtomicU64>,
+    /// Vertex quadrics; merged between passes only (a pass never reads a vertex it changed).
+    quad: Vec<Quadric>,
+    flags: Vec<AtomicU8>,
+    valence: Vec<AtomicU32>,
+    /// Within a pass: the vertex each vertex was collapsed into (itself when not collapsed).
+    remap: Vec<AtomicU32>,
+    /// Within a pass: whether the vertex took part in a collapse.
+    plock: Vec<AtomicBool>,
+}
+
+impl State {
+    #[inline]
+    fn pos(&self, v: u32) -> [f64; 3] {
+        let i = 3 * v as usize;
+        [
+            f64::from_bits(self.pos[i].load(Relaxed)),
+            f64::from_bits(self.pos[i + 1].load(Relaxed)),
+            f64::from_bits(self.pos[i + 2].load(Relaxed)),
+        ]
+    }
+
+    #[inline]
+    fn set_pos(&self, v: u32, p: [f64; 3]) {
+        let i = 3 * v as usize;
+        for k in 0..3 {
+            self.pos[i + k].store(p[k].to_bits(), Relaxed);
+        }
+    }
+
+    #[inline]
+    fn flags(&self, v: u32) -> u8 {
+        self.flags[v as usize].load(Relaxed)
+    }
+
+    #[inline]
+    fn remap(&self, v: u32) -> u32 {
+        self.remap[v as usize].load(Relaxed)
+    }
+
+    /// Position and cost (mean squared plane distance, mm²) of collapsing edge `a`–`b`.
+    #[inline]
+    fn plan(&self, a: u32, b: u32) -> ([f64; 3], f64) {
+        let q = self.quad[a as usize].sum(&self.quad[b as usize]);
+        let ba = self.flags(a) & BOUNDARY != 0;
+        let bb = self.flags(b) & BOUNDARY != 0;
+        let p = if ba && !bb {
+            self.pos(a)
+        } else if bb && !ba {
+            self.pos(b)
+        } else {
+            let pa = self.pos(a);
+            let pb = self.pos(b);
+            let d = sub(pb, pa);
+            let l2 = dot(d, d);
+            let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2])];
+            match q.optimum() {
+                Some(o) if dot(sub(o, mid), sub(o, mid)) <= l2 => o,
+                _ => {
+                    // Minimise q(pa + t d) over t in [0, 1]: a quadratic in t.
+                    let m = &q.m;
+                    let ad = [
+                        m[0] * d[0] + m[1] * d[1] + m[2] * d[2],
+                        m[1] * d[0] + m[4] * d[1] + m[5] * d[2],
+                        m[2] * d[0] + m[5] * d[1] + m[7] * d[2],
+                    ];
+                    let dad = dot(d, ad);
+                    let g = dot(ad, pa) + m[3] * d[0] + m[6] * d[1] + m[8] * d[2];
+                    let t = if dad > 0.0 { (-g / dad).clamp(0.0, 1.0) } else { 0.5 };
+                    [pa[0] + t * d[0], pa[1] + t * d[1], pa[2] + t * d[2]]
+                }
+            }
+        };
+        let cost = q.eval(p).max(0.0) / q.w.max(f64::MIN_POSITIVE);
+        (p, cost)
+    }
+}
+
+/// What one greedy run (a region, the seams, or a whole pass) did.
+#[derive(Default)]
+struct GreedyOut {
+    /// Accepted collapses `(from, into)`, in the order performed.
+    merges: Vec<(u32, u32)>,
+    removed: usize,
+    rejected_flip: usize,
+    rejected_topology: usize,
+    max_cost: f64,
+    /// Candidates that touch another region, left for the serial seam run.
+    deferred: Vec<u64>,
+}
+
+/// Greedy collapses over `keys` (in order). `blocked`: keys carry 16 cost bits after a block id;
+/// `region`: only collapses entirely inside that region (by `vregion`) are made, the others are
+/// deferred; `need`: stop once this many triangles are removed.
+#[allow(clippy::too_many_arguments)]
+fn greedy(
+    st: &State,
+    tris: &[[u32; 3]],
+    inc: &Incidence,
+    keys: &[u64],
+    blocked: bool,
+    region: Option<(u8, &[u8])>,
+    need: usize,
+    cos_min: f64,
+) -> GreedyOut {
+    let mut out = GreedyOut::default();
+    for &key in keys {
+        if out.removed >= need {
+            break;
+        }
+        let cbits = if blocked { (((key >> 32) & 0xffff) as u32) << 16 } else { (key >> 32) as u32 };
+        let eid = (key & 0xffff_ffff) as usize;
+        let (t, k) = (tris[eid / 3], eid % 3);
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        if st.plock[a as usize].load(Relaxed) || st.plock[b as usize].load(Relaxed) {
+            continue;
+        }
+        match try_collapse(st, tris, inc, a, b, cos_min, region) {
+            Ok(nopp) => {
+                out.merges.push((a, b));
+                out.removed += nopp;
+                out.max_cost = out.max_cost.max(f32::from_bits(cbits) as f64);
+            }
+            Err(Reject::Flip) => out.rejected_flip += 1,
+            Err(Reject::Topology) => out.rejected_topology += 1,
+            Err(Reject::Seam) => out.deferred.push((cbits as u64) << 32 | eid as u64),
+        }
+    }
+    out
+}
+
+/// The bits of a non-negative cost as `f32`, which order like the costs.
+#[inline]
+fn cost_bits(c: f64) -> u32 {
+    (c.min(f32::MAX as f64) as f32).to_bits()
+}
+
+/// Decimates `mesh` by quadric edge collapses (see the module docs) to the target of `opts`.
+pub fn decimate(
+    mesh: &TriMesh,
+    opts: &DecimateOptions,
+) -> Result<(TriMesh, DecimateReport), MeshError> {
+    let t_in = mesh.n_triangles();
+    let target = match opts.target {
+        DecimateTarget::Triangles(n) => n,
+        DecimateTarget::Ratio(r) => {
+            if !(r > 0.0 && r <= 1.0) {
+                return Err(MeshError::Unsupported(format!(
+                    "decimate: target ratio must be in (0, 1], got {r}"
+                )));
+            }
+            (t_in as f64 * r).round() as usize
+        }
+    };
+    if !(opts.max_normal_change_deg > 0.0 && opts.max_normal_change_deg <= 90.0) {
+        return Err(MeshError::Unsupported(format!(
+            "decimate: max_normal_change_deg must be in (0, 90], got {}",
+            opts.max_normal_change_deg
+        )));
+    }
+    let err_limit2 = match opts.max_error_mm {
+        Some(e) if e.is_finite() && e >= 0.0 => e * e,
+        Some(e) => {
+            return Err(MeshError::Unsupported(format!(
+                "decimate: max_error_mm must be finite and >= 0, got {e}"
+            )))
+        }
+        None => f64::INFINITY,
+    };
+    let cos_min = opts.max_normal_change_deg.to_radians().cos().max(0.0);
+
+    let n = mesh.n_vertices();
+    let center = mesh.bounding_box().map(|b| b.center()).unwrap_or_else(Point3::origin);
+    let pos: Vec<[f64; 3]> = mesh
+        .positions()
+        .par_iter()
+        .map(|p| [p.x - center.x, p.y - center.y, p.z - center.z])
+        .collect();
+    let mut tris: Vec<[u32; 3]> = mesh.triangles().to_vec();
+    let t00 = std::time::Instant::now();
+    let mut inc = Incidence::new(n);
+    inc.rebuild(&tris);
+    let t_inc0 = t00.elapsed().as_secs_f64();
+
+    // Classify vertices (parallel, order-independent).
+    let cls: Vec<(u8, u32)> =
+        (0..n as u32).into_par_iter().with_min_len(4096).map(|v| classify(v, &tris, &inc)).collect();
+    let flags: Vec<u8> = cls.iter().map(|c| c.0).collect();
+    let valence: Vec<u32> = cls.iter().map(|c| c.1).collect();
+    drop(cls);
+    let nonmanifold = (0..n).filter(|&v| flags[v] & LOCKED != 0 && !inc.of(v as u32).is_empty()).count();
+
+    // Face quadrics: per triangle, then summed per vertex in incidence order (deterministic).
+    let face_q: Vec<Quadric> = tris
+        .par_iter()
+        .with_min_len(4096)
+        .map(|t| {
+            let (a, b, c) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
+            let nrm = cross(sub(b, a), sub(c, a));
+            let l = dot(nrm, nrm).sqrt();
+            if l > 0.0 {
+                let u = [nrm[0] / l, nrm[1] / l, nrm[2] / l];
+                Quadric::plane(u, -dot(u, a), 0.5 * l)
+            } else {
+                Quadric::default()
+            }
+        })
+        .collect();
+    let mut quad: Vec<Quadric> = (0..n as u32)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|v| {
+            let mut q = Quadric::default();
+            for &t in inc.of(v) {
+                q.add(&face_q[t as usize]);
+            }
+            q
+        })
+        .collect();
+    drop(face_q);
+    if opts.boundary == BoundaryPolicy::Preserve {
+        // Boundary constraint planes: through each boundary edge, perpendicular to its face.
+        for t in &tris {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if flags[a as usize] & flags[b as usize] & BOUNDARY == 0 {
+                    continue;
+                }
+                let reverse = inc.of(a).iter().any(|&s| next_prev(tris[s as usize], a).1 == b);
+                if reverse {
+                    continue;
+                }
+                let (pa, pb, pc) = (pos[a as usize], pos[b as usize], pos[t[(k + 2) % 3] as usize]);
+                let e = sub(pb, pa);
+                let fnrm = cross(e, sub(pc, pa));
+                let m = cross(e, fnrm);
+                let l = dot(m, m).sqrt();
+                if l > 0.0 {
+                    let u = [m[0] / l, m[1] / l, m[2] / l];
+                    let q = Quadric::plane(u, -dot(u, pa), BOUNDARY_WEIGHT * dot(e, e));
+                    quad[a as usize].add(&q);
+                    quad[b as usize].add(&q);
+                }
+            }
+        }
+    }
+    if std::env::var_os("JAWCAD_TRACE").is_some() {
+        eprintln!("setup: inc {:.3} total {:.3}", t_inc0, t00.elapsed().as_secs_f64());
+    }
+    // Spatial block of each vertex on a 16³ grid over the bounding box, numbered region-major:
+    // 4×4×4 regions of 4×4×4 blocks each, so that a region's blocks are contiguous.
+    let vblock: Vec<u16> = {
+        let bb = mesh.bounding_box();
+        let (lo, ext) = bb
+            .map(|b| (b.min - center, b.extent()))
+            .unwrap_or((jawcad_core::Vector3::zeros(), jawcad_core::Vector3::zeros()));
+        pos.par_iter()
+            .with_min_len(4096)
+            .map(|p| {
+                let mut c = [0usize; 3];
+                for k in 0..3 {
+                    let f = if ext[k] > 0.0 { (p[k] - lo[k]) / ext[k] } else { 0.0 };
+                    c[k] = ((f * BLOCKS_PER_AXIS as f64) as usize).min(BLOCKS_PER_AXIS - 1);
+                }
+                let r = RBLOCKS;
+                let rpa = BLOCKS_PER_AXIS / r;
+                let region = c[0] / r + rpa * (c[1] / r + rpa * (c[2] / r));
+                let local = c[0] % r + r * (c[1] % r + r * (c[2] % r));
+                (region * r * r * r + local) as u16
+            })
+            .collect()
+    };
+    let vregion: Vec<u8> = vblock.iter().map(|&b| (b as usize / (RBLOCKS * RBLOCKS * RBLOCKS)) as u8).collect();
+    let st = State {
+        pos: pos.iter().flatten().map(|c| AtomicU64::new(c.to_bits())).collect(),
+        quad,
+        flags: flags.iter().map(|&f| AtomicU8::new(f)).collect(),
+        valence: valence.into_iter().map(AtomicU32::new).collect(),
+        remap: (0..n as u32).map(AtomicU32::new).collect(),
+        plock: (0..n).map(|_| AtomicBool::new(false)).collect(),
+    };
+    drop(pos);
+    let mut st = st;
+
+    let mut report = DecimateReport {
+        triangles_in: t_in,
+        triangles_out: t_in,
+        vertices_in: n,
+        vertices_out: n,
+        target_triangles: target,
+        target_reached: t_in <= target,
+        collapses: 0,
+        rejected_flip: 0,
+        rejected_topology: 0,
+        passes: 0,
+        nonmanifold_vertices: nonmanifold,
+        max_collapse_error_mm: 0.0,
+    };
+
+    let mut full_rank = false;
+    let policy = opts.boundary;
+    let mut first = true;
+    while tris.len() > target && report.passes < 1000 {
+        let tm = std::time::Instant::now();
+        if !first {
+            inc.rebuild(&tris);
+        }
+        let t_inc = tm.elapsed().as_secs_f64();
+        first = false;
+        report.passes += 1;
+        // 1. Candidate edges: half-edge `3t + k` (from corner k of triangle t), each undirected
+        // edge once; the cost threshold is 1.5× the cost at the goal rank, estimated on a sample.
+        let need = tris.len() - target;
+        let edge_goal = need.div_ceil(2);
+        let edge_of = {
+            let (tris_r, inc_r, st_r) = (&tris, &inc, &st);
+            move |t: usize, k: usize| -> Option<[u32; 2]> {
+                let tr = tris_r[t];
+                let (a, b) = (tr[k], tr[(k + 1) % 3]);
+                let (fa, fb) = (st_r.flags(a), st_r.flags(b));
+                if (fa | fb) & LOCKED != 0 {
+                    return None;
+                }
+                if fa & fb & BOUNDARY != 0 {
+                    if policy == BoundaryPolicy::Locked {
+                        return None;
+                    }
+                    let reverse = inc_r.of(a).iter().any(|&s| next_prev(tris_r[s as usize], a).1 == b);
+                    // An interior edge between two boundary vertices would pinch the mesh.
+                    return (!reverse).then_some([a, b]);
+                }
+                (a < b).then_some([a, b])
+            }
+        };
+        let limit_bits = cost_bits(err_limit2);
+        let thr_bits = if full_rank {
+            limit_bits
+        } else {
+            let stride = (tris.len() / 32768).max(1);
+            let st_r = &st;
+            let mut sample: Vec<u32> = (0..tris.len())
+                .into_par_iter()
+                .step_by(stride)
+                .flat_map_iter(|t| (0..3).filter_map(move |k| edge_of(t, k)))
+                .map(|[a, b]| cost_bits(st_r.plan(a, b).1))
+                .collect();
+            sample.sort_unstable();
+            let est_edges = sample.len() as f64 * stride as f64;
+            if sample.is_empty() || edge_goal as f64 >= est_edges {
+                limit_bits
+            } else {
+                let r = (edge_goal as f64 / est_edges * sample.len() as f64) as usize;
+                let thr = 1.5 * f32::from_bits(sample[r.min(sample.len() - 1)]) as f64;
+                cost_bits(thr).min(limit_bits)
+            }
+        };
+        let t_edges = tm.elapsed().as_secs_f64();
+        // 2. Rank in parallel, keeping the edges under the threshold.
+        let mut order: Vec<u64> = {
+            let st_r = &st;
+            (0..tris.len())
+                .into_par_iter()
+                .with_min_len(4096)
+                .flat_map_iter(|t| {
+                    (0..3).filter_map(move |k| {
+                        let [a, b] = edge_of(t, k)?;
+                        let c = cost_bits(st_r.plan(a, b).1);
+                        (c <= thr_bits).then_some((c as u64) << 32 | (3 * t + k) as u64)
+                    })
+                })
+                .collect()
+        };
+        if order.is_empty() {
+            if full_rank {
+                break;
+            }
+            full_rank = true;
+            continue;
+        }
+        let t_rank = tm.elapsed().as_secs_f64();
+        // 3. Order. While this pass cannot reach the target, visit the candidates block by block
+        // (cost order, to 1/128 relative, within each block): far-apart edges do not interact, so
+        // this differs from the global order only at block seams, and it keeps the memory the
+        // collapses touch in cache. The last passes use the exact global order.
+        let blocked = need > order.len();
+        if blocked {
+            let (tris_r, vb) = (&tris, &vblock);
+            order.par_iter_mut().with_min_len(4096).for_each(|k| {
+                let eid = (*k & 0xffff_ffff) as usize;
+                let a = tris_r[eid / 3][eid % 3];
+                let c16 = (*k >> 48) & 0xffff;
+                *k = (vb[a as usize] as u64) << 48 | c16 << 32 | (*k & 0xffff_ffff);
+            });
+        }
+        order.par_sort_unstable();
+        let t_sort = tm.elapsed().as_secs_f64();
+        // 4. Greedy collapses: regions in parallel, then the seams between them serially.
+        let runs: Vec<GreedyOut> = if blocked {
+            let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
+            let n_regions = N_REGIONS;
+            let bounds: Vec<usize> = (0..=n_regions)
+                .map(|r| order.partition_point(|&k| ((k >> 48) as usize) < r * per_region))
+                .collect();
+            let (st_r, tris_r, inc_r, order_r, vr) = (&st, &tris, &inc, &order, &vregion);
+            let mut runs: Vec<GreedyOut> = (0..n_regions)
+                .into_par_iter()
+                .map(|r| {
+                    let keys = &order_r[bounds[r]..bounds[r + 1]];
+                    greedy(st_r, tris_r, inc_r, keys, true, Some((r as u8, vr.as_slice())), usize::MAX, cos_min)
+                })
+                .collect();
+            let mut seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
+            seams.par_sort_unstable();
+            let ts = std::time::Instant::now();
+            let nseams = seams.len();
+            runs.push(greedy(&st, &tris, &inc, &seams, false, None, usize::MAX, cos_min));
+            if std::env::var_os("JAWCAD_TRACE").is_some() {
+                eprintln!("  seams {} in {:.3} s, seam collapses {}", nseams, ts.elapsed().as_secs_f64(), runs.last().map(|r| r.merges.len()).unwrap_or(0));
+            }
+            runs
+        } else {
+            vec![greedy(&st, &tris, &inc, &order, false, None, need, cos_min)]
+        };
+        let mut pass_collapses = 0usize;
+        for r in &runs {
+            pass_collapses += r.merges.len();
+            report.rejected_flip += r.rejected_flip;
+            report.rejected_topology += r.rejected_topology;
+            report.max_collapse_error_mm = report.max_collapse_error_mm.max(r.max_cost.sqrt());
+            for &(a, b) in &r.merges {
+                let qa = st.quad[a as usize];
+                st.quad[b as usize].add(&qa);
+            }
+        }
+        report.collapses += pass_collapses;
+        let t_greedy = tm.elapsed().as_secs_f64();
+        if pass_collapses == 0 {
+            if full_rank {
+                break;
+            }
+            full_rank = true;
+            continue;
+        }
+        full_rank = false;
+        // 5. Apply the pass: remap corners, drop the collapsed triangles.
+        let st_r = &st;
+        tris = tris
+            .par_iter()
+            .with_min_len(8192)
+            .filter_map(|t| {
+                let m = [st_r.remap(t[0]), st_r.remap(t[1]), st_r.remap(t[2])];
+                (m[0] != m[1] && m[1] != m[2] && m[0] != m[2]).then_some(m)
+            })
+            .collect();
+        for r in &runs {
+            for &(a, b) in &r.merges {
+                st.remap[a as usize].store(a, Relaxed);
+                st.plock[a as usize].store(false, Relaxed);
+                st.plock[b as usize].store(false, Relaxed);
+            }
+        }
+        if std::env::var_os("JAWCAD_TRACE").is_some() {
+            eprintln!("pass {} tris {} blocked {} order {} coll {} | inc {:.3} edges {:.3} rank {:.3} sort {:.3} greedy {:.3} apply {:.3}", report.passes, tris.len(), blocked, order.len(), pass_collapses, t_inc, t_edges - t_inc, t_rank - t_edges, t_sort - t_rank, t_greedy - t_sort, tm.elapsed().as_secs_f64() - t_greedy);
+        }
+    }
+
+    // Compact vertices in index order and return to the input frame.
+    let mut used = vec![u32::MAX; n];
+    for t in &tris {
+        for &v in t {
+            used[v as usize] = 0;
+        }
+    }
+    let mut out_pos = Vec::new();
+    for v in 0..n {
+        if used[v] == 0 {
+            used[v] = out_pos.len() as u32;
+            let p = st.pos(v as u32);
+            out_pos.push(Point3::new(p[0] + center.x, p[1] + center.y, p[2] + center.z));
+        }
+    }
+    for t in &mut tris {
+        for v in t.iter_mut() {
+            *v = used[*v as usize];
+        }
+    }
+    report.triangles_out = tris.len();
+    report.vertices_out = out_pos.len();
+    report.target_reached = tris.len() <= target;
+    Ok((TriMesh::from_parts_trusted(out_pos, tris), report))
+}
+
+enum Reject {
+    Flip,
+    Topology,
+    Seam,
+}
+
+/// Checks the collapse of `a` into `b` against the current state and, when valid, commits it:
+/// `b` moves to the collapse point, `a` is remapped to `b`, both are locked for the pass and the
+/// valences are updated (the quadrics are merged after the pass). Returns the number of triangles
+/// removed. With `region`, a collapse touching a vertex outside that region is a `Seam` reject.
+fn try_collapse(
+    st: &State,
+    tris: &[[u32; 3]],
+    inc: &Incidence,
+    a: u32,
+    b: u32,
+    cos_min: f64,
+    region: Option<(u8, &[u8])>,
+) -> Result<usize, Reject> {
+    // Gather both fans in the current state: (next, prev) of each live triangle not on the edge.
+    let mut ring = [(0u32, 0u32, 0u8); MAX_FAN];
+    let mut nr = 0usize;
+    let mut opp = [u32::MAX; 2];
+    let mut nopp = 0usize;
+    for (v, other) in [(a, b), (b, a)] {
+        for &t in inc.of(v) {
+            let tr = tris[t as usize];
+            let m = [st.remap(tr[0]), st.remap(tr[1]), st.remap(tr[2])];
+            if m[0] == m[1] || m[1] == m[2] || m[0] == m[2] {
+                continue;
+            }
+            let (x, y) = next_prev(m, v);
+            if x == other || y == other {
+                if v == a {
+                    if nopp == 2 {
+                        return Err(Reject::Topology);
+                    }
+                    opp[nopp] = if x == other { y } else { x };
+                    nopp += 1;
+                }
+                continue;
+            }
+            if nr == MAX_FAN {
+                return Err(Reject::Topology);
+            }
+            ring[nr] = (x, y, (v == b) as u8);
+            nr += 1;
+        }
+    }
+    if let Some((r, vr)) = region {
+        let inside = |v: u32| vr[v as usize] == r;
+        if !(inside(a) && inside(b) && ring[..nr].iter().all(|q| inside(q.0) && inside(q.1))) {
+            return Err(Reject::Seam);
+        }
+    }
+    if nopp == 0 || (nopp == 2 && opp[0] == opp[1]) {
+        return Err(Reject::Topology);
+    }
+    // Link condition: every common neighbour of a and b is opposite the edge. The ring excludes
+    // the edge triangles, so count the distinct vertices in both rings and compare with the number
+    // of opposite vertices found in both rings.
+    let mut common = 0usize;
+    for i in 0..nr {
+        if ring[i].2 != 0 {
+            continue;
+        }
+        for (j, x) in [ring[i].0, ring[i].1].into_iter().enumerate() {
+            let seen_before = ring[..i].iter().any(|r| r.2 == 0 && (r.0 == x || r.1 == x))
+                || (j == 1 && ring[i].0 == x);
+            if seen_before {
+                continue;
+            }
+            if ring[..nr].iter().any(|r| r.2 != 0 && (r.0 == x || r.1 == x)) {
+                common += 1;
+            }
+        }
+    }
+    let mut opp_common = 0;
+    for &c in &opp[..nopp] {
+        let in_a = ring[..nr].iter().any(|r| r.2 == 0 && (r.0 == c || r.1 == c));
+        let in_b = ring[..nr].iter().any(|r| r.2 != 0 && (r.0 == c || r.1 == c));
+        if in_a && in_b {
+            opp_common += 1;
+        }
+    }
+    if common != opp_common {
+        return Err(Reject::Topology);
+    }
+    // Valences: opposite vertices keep at least 3 (interior) / 2 (boundary) neighbours.
+    for &c in &opp[..nopp] {
+        let fc = st.flags(c);
+        if fc & LOCKED != 0 {
+            continue;
+        }
+        let min = if fc & BOUNDARY != 0 { 3 } else { 4 };
+        if st.valence[c as usize].load(Relaxed) < min {
+            return Err(Reject::Topology);
+        }
+    }
+    let va = st.valence[a as usize].load(Relaxed) as usize;
+    let vb = st.valence[b as usize].load(Relaxed) as usize;
+    let new_val = (va + vb).saturating_sub(2 + nopp);
+    if new_val < 3 {
+        return Err(Reject::Topology);
+    }
+    // Geometry: no remaining triangle may flip, turn too far or degenerate.
+    let (p, _) = st.plan(a, b);
+    let (pa, pb) = (st.pos(a), st.pos(b));
+    let mut nsum = [0.0; 3];
+    for r in &ring[..nr] {
+        let pv = if r.2 == 0 { pa } else { pb };
+        let n0 = cross(sub(st.pos(r.0), pv), sub(st.pos(r.1), pv));
+        nsum = [nsum[0] + n0[0], nsum[1] + n0[1], nsum[2] + n0[2]];
+    }
+    for r in &ring[..nr] {
+        let pv = if r.2 == 0 { pa } else { pb };
+        let (px, py) = (st.pos(r.0), st.pos(r.1));
+        let (ex, ey) = (sub(px, pv), sub(py, pv));
+        let n0 = cross(ex, ey);
+        let e1 = sub(px, p);
+        let e2 = sub(py, p);
+        let n1 = cross(e1, e2);
+        let l1 = dot(n1, n1).sqrt();
+        let e3 = sub(py, px);
+        let lmax2 = dot(e1, e1).max(dot(e2, e2)).max(dot(e3, e3));
+        if tol::is_degenerate_area(l1, lmax2) {
+            return Err(Reject::Flip);
+        }
+        let l0 = dot(n0, n0).sqrt();
+        let lmax0 = dot(ex, ex).max(dot(ey, ey)).max(dot(e3, e3));
+        // A degenerate old triangle has no normal of its own: compare with the fans' normal.
+        let reference = if tol::is_degenerate_area(l0, lmax0) { nsum } else { n0 };
+        let lr = dot(reference, reference).sqrt();
+        if !(dot(n1, reference) > cos_min * l1 * lr) {
+            return Err(Reject::Flip);
+        }
+    }
+    // Commit.
+    st.set_pos(b, p);
+    let fa = st.flags(a);
+    st.flags[b as usize].fetch_or(fa & BOUNDARY, Relaxed);
+    st.valence[b as usize].store(new_val as u32, Relaxed);
+    for &c in &opp[..nopp] {
+        if st.flags(c) & LOCKED == 0 {
+            st.valence[c as usize].fetch_sub(1, Relaxed);
+        }
+    }
+    st.remap[a as usize].store(b, Relaxed);
+    st.plock[a as usize].store(true, Relaxed);
+    st.plock[b as usize].store(true, Relaxed);
+    Ok(nopp)
+}

@@ -1,1 +1,555 @@
-//! (module reserved; being written)
+//! Isosurfaces of voxel volumes and procedural fields: marching cubes (Lorensen & Cline 1987,
+//! "Marching cubes: a high resolution 3D surface construction algorithm", SIGGRAPH 87) with a case
+//! table that is topologically consistent by construction.
+//!
+//! The 256-case table is not typed in but generated (once, at first use) from one rule per cube
+//! face: on each face the contour separates the inside corners from the outside ones, and where a face
+//! is ambiguous (two diagonal corners inside, the other two outside) the inside corners are kept
+//! *separate*. Because the rule depends only on the four corner signs of a face, the two cubes that
+//! share a face always cut it with the same segments, in opposite directions; the segments of one cube
+//! join into closed loops, and each loop is triangulated without a diagonal between two vertices that
+//! lie on one cube face (such an edge could be made by the neighbouring cube too). The result, for any
+//! field, is a closed, edge-manifold, consistently oriented surface (checked exhaustively for every
+//! configuration of two adjacent cubes in `tests/iso_exhaustive.rs`).
+//!
+//! The field is padded virtually by one layer of *outside* samples, so the surface is closed even where
+//! the object touches the edge of the volume; there the vertex lies half a voxel beyond the last voxel.
+//!
+//! Vertices are welded by grid edge: one vertex per edge that crosses the iso value, never duplicated.
+//! Work is split into slabs of a fixed number of voxel layers (independent of the thread count) run in
+//! parallel with rayon and concatenated in slab order, so the output is byte-identical whatever the
+//! number of threads. Vertices are numbered layer by layer in raster order; triangles by cube.
+//!
+//! Frame: output positions are patient LPS millimetres through the volume's geometry
+//! (`origin + direction · diag(spacing) · (i, j, k)`). Orientation: triangles are counter-clockwise
+//! seen from outside, so normals point out of the inside region (toward lower values when
+//! `inside = Inside::Above`).
+
+use crate::Volume;
+use jawcad_core::{tol, Matrix3, Point3, Vector3};
+use jawcad_mesh::TriMesh;
+use rayon::prelude::*;
+use std::sync::OnceLock;
+
+/// Which side of the iso value is the solid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum Inside {
+    /// Samples strictly above the iso value are inside (bone in a CT above a HU threshold).
+    Above,
+    /// Samples strictly below the iso value are inside (a signed distance field, negative inside).
+    Below,
+}
+
+/// Options of [`isosurface`] and [`isosurface_fn`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct IsoOptions {
+    /// The iso value, in the units of the samples (HU for a CT, mm for a distance field).
+    pub iso: f64,
+    /// Which side of `iso` is inside. NaN samples are always outside.
+    pub inside: Inside,
+}
+
+/// Number of cube layers per parallel work unit. Fixed, so that the output does not depend on the
+/// number of threads.
+const SLAB_LAYERS: usize = 4;
+
+/// The isosurface of a volume, in patient LPS mm. Closed and edge-manifold for any input (the volume is
+/// padded virtually with outside samples); empty when no sample is inside.
+pub fn isosurface<T: Copy + Into<f64> + Sync>(vol: &Volume<T>, opts: &IsoOptions) -> TriMesh {
+    let dims = vol.dims();
+    let data = vol.data();
+    let (nx, ny) = (dims[0], dims[1]);
+    let f = |i: usize, j: usize, k: usize| -> f64 { data[i + nx * (j + ny * k)].into() };
+    extract(dims, vol.spacing(), vol.origin(), vol.direction(), &f, opts)
+}
+
+/// The isosurface of a procedural field sampled at `f(i, j, k)` for `i < dims[0]`, `j < dims[1]`,
+/// `k < dims[2]`, on an axis-aligned grid: sample `(i, j, k)` lies at
+/// `origin + (i·spacing[0], j·spacing[1], k·spacing[2])` (mm, in whatever frame `origin` is in; the
+/// grid axes are that frame's axes). `f` must be a pure function (it is called from several threads
+/// and the boundary layers of each slab are evaluated twice). Each sample is otherwise evaluated once.
+/// Closed and edge-manifold for any field; empty when a dimension is zero or no sample is inside.
+pub fn isosurface_fn<F>(
+    dims: [usize; 3],
+    spacing_mm: [f64; 3],
+    origin: Point3,
+    f: F,
+    opts: &IsoOptions,
+) -> TriMesh
+where
+    F: Fn(usize, usize, usize) -> f64 + Sync,
+{
+    extract(dims, spacing_mm, origin, &Matrix3::identity(), &f, opts)
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Case table.
+
+/// The two corners of each cube edge. Corner `c` has offset `(c & 1, (c >> 1) & 1, (c >> 2) & 1)`.
+/// Edge `4·a + m` runs along axis `a` from the corner whose other two bits are `m`.
+const EDGE_CORNERS: [[u8; 2]; 12] = {
+    let mut e = [[0u8; 2]; 12];
+    let mut a = 0;
+    while a < 3 {
+        let mut m = 0;
+        while m < 4 {
+            // Insert bit `a` = 0 into the two-bit number m.
+            let lo = m & ((1 << a) - 1);
+            let hi = (m >> a) << (a + 1);
+            let c0 = (lo | hi) as u8;
+            e[4 * a + m] = [c0, c0 | (1 << a)];
+            m += 1;
+        }
+        a += 1;
+    }
+    e
+};
+
+/// Triangles per case as cube-edge triples, flattened: case `c` owns `tris[offsets[c]..offsets[c+1]]`.
+struct CaseTable {
+    offsets: [u16; 257],
+    tris: Vec<[u8; 3]>,
+}
+
+fn case_table() -> &'static CaseTable {
+    static TABLE: OnceLock<CaseTable> = OnceLock::new();
+    TABLE.get_or_init(build_case_table)
+}
+
+fn edge_index(c0: u8, c1: u8) -> u8 {
+    let (lo, hi) = if c0 < c1 { (c0, c1) } else { (c1, c0) };
+    let axis = (hi ^ lo).trailing_zeros() as u8;
+    // Remove bit `axis` from lo to get m.
+    let below = lo & ((1 << axis) - 1);
+    let above = (lo >> (axis + 1)) << axis;
+    4 * axis + (below | above)
+}
+
+/// Whether cube edges `e` and `f` lie on one face of the cube.
+fn share_face(e: u8, f: u8) -> bool {
+    let [a0, a1] = EDGE_CORNERS[e as usize];
+    let [b0, b1] = EDGE_CORNERS[f as usize];
+    (0..3).any(|axis| {
+        let bit = |c: u8| (c >> axis) & 1;
+        let s = bit(a0);
+        bit(a1) == s && bit(b0) == s && bit(b1) == s
+    })
+}
+
+fn build_case_table() -> CaseTable {
+    // The six faces, corners in counter-clockwise order seen from outside the cube.
+    let mut faces: Vec<[u8; 4]> = Vec::with_capacity(6);
+    for a in 0..3u8 {
+        let (u, v) = ((a + 1) % 3, (a + 2) % 3);
+        for s in 0..2u8 {
+            let c = |bu: u8, bv: u8| (s << a) | (bu << u) | (bv << v);
+            // (0,0) (1,0) (1,1) (0,1) in (u, v) is counter-clockwise seen from +a, since e_u × e_v = e_a.
+            let mut cyc = [c(0, 0), c(1, 0), c(1, 1), c(0, 1)];
+            if s == 0 {
+                cyc.reverse();
+            }
+            faces.push(cyc);
+        }
+    }
+    let mut offsets = [0u16; 257];
+    let mut tris: Vec<[u8; 3]> = Vec::new();
+    for case in 0..256usize {
+        let inside = |c: u8| (case >> c) & 1 == 1;
+        // next[e] = the crossing edge that follows edge e along its contour.
+        let mut next = [u8::MAX; 12];
+        for cyc in &faces {
+            let kind = |k: usize| {
+                let (p, q) = (inside(cyc[k]), inside(cyc[(k + 1) % 4]));
+                match (p, q) {
+                    (true, false) => 1i8,  // exit
+                    (false, true) => -1i8, // entry
+                    _ => 0,
+                }
+            };
+            for k in 0..4 {
+                if kind(k) != 1 {
+                    continue;
+                }
+                // Pair the exit with the nearest entry before it (counter-clockwise order): this keeps
+                // the inside corners of an ambiguous face apart.
+                let mut back = 1;
+                while kind((k + 4 - back) % 4) != -1 {
+                    back += 1;
+                }
+                let ke = (k + 4 - back) % 4;
+                let from = edge_index(cyc[k], cyc[(k + 1) % 4]);
+                let to = edge_index(cyc[ke], cyc[(ke + 1) % 4]);
+                next[from as usize] = to;
+            }
+        }
+        let mut seen = [false; 12];
+        for start in 0..12u8 {
+            if next[start as usize] == u8::MAX || seen[start as usize] {
+                continue;
+            }
+            let mut poly = Vec::with_capacity(12);
+            let mut e = start;
+            while !seen[e as usize] {
+                seen[e as usize] = true;
+                poly.push(e);
+                e = next[e as usize];
+            }
+            triangulate_loop(&poly, &mut tris);
+        }
+        offsets[case + 1] = tris.len() as u16;
+    }
+    CaseTable { offsets, tris }
+}
+
+/// Triangulates one contour loop (cube edges in contour order) into `out`, reversing the loop order so
+/// that the triangles face out of the inside region. Diagonals between two vertices on one cube face are
+/// avoided (a fan from the first start that allows it; otherwise any triangulation that does).
+fn triangulate_loop(poly: &[u8], out: &mut Vec<[u8; 3]>) {
+    let m = poly.len();
+    let emit = |out: &mut Vec<[u8; 3]>, a: u8, b: u8, c: u8| out.push([a, c, b]);
+    for s in 0..m {
+        let ok = (2..m.saturating_sub(1)).all(|j| !share_face(poly[s], poly[(s + j) % m]));
+        if ok {
+            for j in 1..m - 1 {
+                emit(out, poly[s], poly[(s + j) % m], poly[(s + j + 1) % m]);
+            }
+            return;
+        }
+    }
+    let mut tri = Vec::new();
+    if triangulate_constrained(poly, &mut tri) {
+        for t in tri {
+            emit(out, t[0], t[1], t[2]);
+        }
+        return;
+    }
+    // Not reached for the cube's loops (checked by the exhaustive test); a plain fan keeps the surface
+    // closed even so.
+    for j in 1..m - 1 {
+        emit(out, poly[0], poly[j], poly[j + 1]);
+    }
+}
+
+/// Any triangulation of the polygon whose diagonals join no two vertices on one cube face.
+fn triangulate_constrained(poly: &[u8], out: &mut Vec<[u8; 3]>) -> bool {
+    let m = poly.len();
+    if m == 3 {
+        out.push([poly[0], poly[1], poly[2]]);
+        return true;
+    }
+    // The triangle on side (0, 1) has apex k; sides (1, k) and (k, 0) become diagonals unless adjacent.
+    for k in 2..m {
+        if (k != 2 && share_face(poly[1], poly[k])) || (k != m - 1 && share_face(poly[k], poly[0])) {
+            continue;
+        }
+        let mark = out.len();
+        out.push([poly[0], poly[1], poly[k]]);
+        let right: Vec<u8> = poly[1..=k].to_vec();
+        let mut left: Vec<u8> = poly[k..].to_vec();
+        left.push(poly[0]);
+        let ok_r = right.len() < 3 || triangulate_constrained(&right, out);
+        let ok_l = ok_r && (left.len() < 3 || triangulate_constrained(&left, out));
+        if ok_r && ok_l {
+            return true;
+        }
+        out.truncate(mark);
+    }
+    false
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Extraction.
+
+/// One slab's output: its own vertices, then (after `own`) vertices of the in-plane edges of the next
+/// slab's first corner layer, which that slab owns.
+struct SlabOut {
+    positions: Vec<Point3>,
+    own: usize,
+    first_layer_inplane: usize,
+    triangles: Vec<[u32; 3]>,
+}
+
+struct Grid<'a, F: Fn(usize, usize, usize) -> f64 + Sync> {
+    dims: [usize; 3],
+    /// Padded sizes `dims + 2`.
+    p: [usize; 3],
+    origin: Point3,
+    /// `direction · diag(spacing)` columns.
+    axes: [Vector3; 3],
+    f: &'a F,
+    iso: f64,
+    above: bool,
+}
+
+/// Per-corner-layer scratch: samples and vertex ids of the x, y and z edges from each corner.
+struct Layer {
+    val: Vec<f64>,
+    inside: Vec<bool>,
+    ex: Vec<u32>,
+    ey: Vec<u32>,
+    ez: Vec<u32>,
+}
+
+const NONE: u32 = u32::MAX;
+
+impl Layer {
+    fn new(n: usize) -> Self {
+        Layer {
+            val: vec![f64::NAN; n],
+            inside: vec![false; n],
+            ex: vec![NONE; n],
+            ey: vec![NONE; n],
+            ez: vec![NONE; n],
+        }
+    }
+}
+
+impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
+    fn is_inside(&self, v: f64) -> bool {
+        if self.above {
+            v > self.iso
+        } else {
+            v < self.iso
+        }
+    }
+
+    /// Samples padded corner layer `pk` into `l` (NaN and outside in the padding).
+    fn sample(&self, pk: usize, l: &mut Layer) {
+        let [px, py, _] = self.p;
+        let real_k = pk >= 1 && pk <= self.dims[2];
+        for pj in 0..py {
+            let real_j = real_k && pj >= 1 && pj <= self.dims[1];
+            for pi in 0..px {
+                let idx = pi + px * pj;
+                let v = if real_j && pi >= 1 && pi <= self.dims[0] {
+                    (self.f)(pi - 1, pj - 1, pk - 1)
+                } else {
+                    f64::NAN
+                };
+                l.val[idx] = v;
+                l.inside[idx] = self.is_inside(v);
+            }
+        }
+    }
+
+    /// Position of the crossing between padded corner `(pi, pj, pk)` with value `va` and its neighbour
+    /// along `axis` with value `vb`.
+    fn crossing(&self, pi: usize, pj: usize, pk: usize, axis: usize, va: f64, vb: f64) -> Point3 {
+        let mut t = (self.iso - va) / (vb - va);
+        if !t.is_finite() {
+            // A padding (or NaN) sample: half-way, half a voxel beyond the last real sample.
+            t = 0.5;
+        }
+        let t = t.clamp(tol::ISO_EDGE_T_MIN, 1.0 - tol::ISO_EDGE_T_MIN);
+        let mut ijk = [pi as f64 - 1.0, pj as f64 - 1.0, pk as f64 - 1.0];
+        ijk[axis] += t;
+        self.origin + self.axes[0] * ijk[0] + self.axes[1] * ijk[1] + self.axes[2] * ijk[2]
+    }
+
+    /// Vertices on the x and y edges of corner layer `pk` (in raster order, x edges before y edges of
+    /// each corner).
+    fn inplane_vertices(&self, pk: usize, l: &mut Layer, pos: &mut Vec<Point3>) {
+        let [px, py, _] = self.p;
+        // No reset of the ids: the case table only ever looks up edges that cross, and every crossing
+        // edge of this layer is written below, so stale ids of non-crossing edges are never read.
+        for pj in 0..py {
+            for pi in 0..px {
+                let a = pi + px * pj;
+                if pi + 1 < px && l.inside[a] != l.inside[a + 1] {
+                    l.ex[a] = pos.len() as u32;
+                    pos.push(self.crossing(pi, pj, pk, 0, l.val[a], l.val[a + 1]));
+                }
+                if pj + 1 < py && l.inside[a] != l.inside[a + px] {
+                    l.ey[a] = pos.len() as u32;
+                    pos.push(self.crossing(pi, pj, pk, 1, l.val[a], l.val[a + px]));
+                }
+            }
+        }
+    }
+
+    /// Vertices on the z edges from corner layer `pk` (in `lo`) to `pk + 1` (in `hi`).
+    fn z_vertices(&self, pk: usize, lo: &mut Layer, hi: &Layer, pos: &mut Vec<Point3>) {
+        let [px, py, _] = self.p;
+        for a in 0..px * py {
+            if lo.inside[a] != hi.inside[a] {
+                lo.ez[a] = pos.len() as u32;
+                pos.push(self.crossing(a % px, a / px, pk, 2, lo.val[a], hi.val[a]));
+            }
+        }
+    }
+
+    /// Triangles of the cubes between corner layers `lo` and `hi`.
+    fn cubes(&self, lo: &Layer, hi: &Layer, table: &CaseTable, out: &mut Vec<[u32; 3]>) {
+        let [px, py, _] = self.p;
+        // The four corners of the cube column at x = pi, as case bits 0, 2, 4, 6 (the x = 0 corners);
+        // shifted by one they are the x = 1 corners (bits 1, 3, 5, 7) of the cube before.
+        let column = |a: usize| -> usize {
+            (lo.inside[a] as usize)
+                | (lo.inside[a + px] as usize) << 2
+                | (hi.inside[a] as usize) << 4
+                | (hi.inside[a + px] as usize) << 6
+        };
+        for pj in 0..py - 1 {
+            let mut left = column(px * pj);
+            for pi in 0..px - 1 {
+                let a = pi + px * pj;
+                let right = column(a + 1);
+                let case = left | right << 1;
+                left = right;
+                if case == 0 || case == 255 {
+                    continue;
+                }
+                let id = |e: u8| -> u32 {
+                    let e = e as usize;
+                    let (axis, m) = (e / 4, e % 4);
+                    match axis {
+                        // m bits: (y, z)
+                        0 => {
+                            let l = if m & 2 != 0 { hi } else { lo };
+                            l.ex[a + px * (m & 1)]
+                        }
+                        // m bits: (x, z)
+                        1 => {
+                            let l = if m & 2 != 0 { hi } else { lo };
+                            l.ey[a + (m & 1)]
+                        }
+                        // m bits: (x, y)
+                        _ => lo.ez[a + (m & 1) + px * ((m >> 1) & 1)],
+                    }
+                };
+                let (s, e) = (table.offsets[case] as usize, table.offsets[case + 1] as usize);
+                for t in &table.tris[s..e] {
+                    out.push([id(t[0]), id(t[1]), id(t[2])]);
+                }
+            }
+        }
+    }
+
+    /// Cube layers `c0..c1` (padded): corner layers `c0..c1` owned, in-plane edges of `c1` borrowed.
+    fn slab(&self, c0: usize, c1: usize, table: &CaseTable) -> SlabOut {
+        let n = self.p[0] * self.p[1];
+        let (mut lo, mut hi) = (Layer::new(n), Layer::new(n));
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        self.sample(c0, &mut lo);
+        self.inplane_vertices(c0, &mut lo, &mut positions);
+        let first_layer_inplane = positions.len();
+        let mut own = 0;
+        for pk in c0..c1 {
+            self.sample(pk + 1, &mut hi);
+            self.z_vertices(pk, &mut lo, &hi, &mut positions);
+            if pk + 1 == c1 {
+                own = positions.len();
+            }
+            self.inplane_vertices(pk + 1, &mut hi, &mut positions);
+            self.cubes(&lo, &hi, table, &mut triangles);
+            std::mem::swap(&mut lo, &mut hi);
+        }
+        SlabOut { positions, own, first_layer_inplane, triangles }
+    }
+}
+
+fn extract<F>(
+    dims: [usize; 3],
+    spacing: [f64; 3],
+    origin: Point3,
+    dir: &Matrix3,
+    f: &F,
+    opts: &IsoOptions,
+) -> TriMesh
+where
+    F: Fn(usize, usize, usize) -> f64 + Sync,
+{
+    if dims.contains(&0) {
+        return TriMesh::default();
+    }
+    let axes = [
+        dir.column(0).into_owned() * spacing[0],
+        dir.column(1).into_owned() * spacing[1],
+        dir.column(2).into_owned() * spacing[2],
+    ];
+    let grid = Grid {
+        dims,
+        p: [dims[0] + 2, dims[1] + 2, dims[2] + 2],
+        origin,
+        axes,
+        f,
+        iso: opts.iso,
+        above: matches!(opts.inside, Inside::Above),
+    };
+    let table = case_table();
+    let n_cube_layers = dims[2] + 1;
+    let slabs: Vec<(usize, usize)> = (0..n_cube_layers)
+        .step_by(SLAB_LAYERS)
+        .map(|c0| (c0, (c0 + SLAB_LAYERS).min(n_cube_layers)))
+        .collect();
+    let outs: Vec<SlabOut> = slabs.par_iter().map(|&(c0, c1)| grid.slab(c0, c1, table)).collect();
+    let mut offsets = Vec::with_capacity(outs.len() + 1);
+    let mut total = 0usize;
+    for o in &outs {
+        offsets.push(total);
+        total += o.own;
+    }
+    offsets.push(total);
+    let n_tris: usize = outs.iter().map(|o| o.triangles.len()).sum();
+    let mut positions = Vec::with_capacity(total);
+    for o in &outs {
+        positions.extend_from_slice(&o.positions[..o.own]);
+    }
+    let remapped: Vec<Vec<[u32; 3]>> = outs
+        .par_iter()
+        .enumerate()
+        .map(|(s, o)| {
+            let base = offsets[s] as u32;
+            let next_base = offsets[s + 1] as u32;
+            // The next slab's first in-plane vertices are ours after `own`; the top slab borrows from
+            // the padding layer, which has none.
+            let next_count = outs.get(s + 1).map_or(0, |n| n.first_layer_inplane) as u32;
+            let own = o.own as u32;
+            let max_index = (total as u32).saturating_sub(1);
+            o.triangles
+                .iter()
+                .map(|t| {
+                    t.map(|l| {
+                        if l < own {
+                            base + l
+                        } else {
+                            debug_assert!(l - own < next_count, "field function is not pure");
+                            (next_base + (l - own).min(next_count.saturating_sub(1))).min(max_index)
+                        }
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let mut triangles = Vec::with_capacity(n_tris);
+    for r in remapped {
+        triangles.extend_from_slice(&r);
+    }
+    TriMesh::from_parts_trusted(positions, triangles)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edge_table_is_consistent() {
+        for (e, [a, b]) in EDGE_CORNERS.iter().enumerate() {
+            assert_eq!(edge_index(*a, *b) as usize, e);
+            assert_eq!((a ^ b).count_ones(), 1);
+        }
+    }
+
+    #[test]
+    fn one_inside_corner_gives_one_triangle_and_complement_gives_one() {
+        let t = case_table();
+        for c in 0..8 {
+            let case = 1usize << c;
+            assert_eq!(t.offsets[case + 1] - t.offsets[case], 1);
+            let inv = 255 - case;
+            assert_eq!(t.offsets[inv + 1] - t.offsets[inv], 1);
+        }
+    }
+}

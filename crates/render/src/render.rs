@@ -1,0 +1,541 @@
+//! The renderer: z-buffered triangle rasterisation into a supersampled visibility buffer, deferred
+//! shading, optional image-space edge overlay, sorted transparency, box-filter downsampling, then the
+//! title and legend at the final resolution.
+//!
+//! Method: a visibility buffer (Burns & Hunt 2013, "The Visibility Buffer: A Cache-Friendly Approach to
+//! Deferred Shading") holds, per sample, the nearest depth and the triangle id packed into one `u64`, so the
+//! depth test is a plain `min` and ties go to the lower id, independent of drawing order. Shading is
+//! Lambert plus a Blinn-Phong (Blinn 1977) highlight from a light fixed to the camera (a "headlight",
+//! slightly above and left of the eye), two-sided: a back face is lit with its normal flipped and
+//! darkened so that open meshes show their inside. Transparent layers are drawn after the opaque ones,
+//! triangle by triangle from back to front (painter's order on centroid depth) and blended "over"
+//! (Porter & Duff 1984) where they are in front of the opaque surface. Antialiasing is `s × s`
+//! supersampling with a box downsample.
+
+use crate::camera::{Camera, ScreenVertex};
+use crate::overlay::Layout;
+use crate::raster::{bin, raster_triangle, BAND_ROWS};
+use crate::{ColorMap, ColorMapKind, Image, Projection, RenderError, Rgb, View};
+use jawcad_core::{Aabb, Vector3};
+use jawcad_mesh::TriMesh;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The largest accepted width or height (px).
+pub const MAX_SIDE_PX: u32 = 16384;
+/// The largest accepted supersampling factor.
+pub const MAX_SUPERSAMPLE: u32 = 4;
+/// The most samples (`width · height · supersample²`) one render allocates (12 bytes each).
+pub const MAX_SAMPLES: u64 = 1 << 28;
+
+// Shading style (not tolerances): ambient and diffuse weights of the base colour, the highlight's weight
+// and Blinn-Phong exponent, and how much darker back faces are.
+const AMBIENT: f64 = 0.3;
+const DIFFUSE: f64 = 0.7;
+const SPECULAR: f64 = 0.18;
+const SHININESS: i32 = 32;
+const BACK_FACE: f64 = 0.6;
+/// Edge overlay: neighbouring samples of one layer whose depths differ by more than this many sample
+/// widths (per sample of distance) are on different surfaces (an occluding contour); a surface inclined
+/// up to ~80° to the view changes depth by less than 6 sample widths per sample.
+const EDGE_DEPTH_JUMP: f64 = 8.0;
+/// Edge overlay colour and how strongly it covers the shaded colour.
+const EDGE_COLOR: [f64; 3] = [25.0, 25.0, 25.0];
+const EDGE_STRENGTH: f64 = 0.85;
+
+const EMPTY: u64 = u64::MAX;
+
+/// One mesh to draw, with its colour, opacity and optional per-vertex scalars.
+#[derive(Clone, Copy, Debug)]
+pub struct Layer<'a> {
+    /// The mesh (positions in the common world frame, mm).
+    pub mesh: &'a TriMesh,
+    /// Base colour, used where the layer has no scalars.
+    pub color: Rgb,
+    /// Opacity in `[0, 1]`: 1 opaque, 0 not drawn.
+    pub opacity: f64,
+    /// One scalar per vertex (distance in mm, stress in MPa, ...), coloured by the options' colour map
+    /// (viridis with an automatic range when none is given) and interpolated across triangles.
+    pub scalars: Option<&'a [f64]>,
+}
+
+impl<'a> Layer<'a> {
+    /// An opaque layer in `color`.
+    pub fn new(mesh: &'a TriMesh, color: Rgb) -> Layer<'a> {
+        Layer { mesh, color, opacity: 1.0, scalars: None }
+    }
+
+    /// The same layer with per-vertex scalars.
+    pub fn with_scalars(self, scalars: &'a [f64]) -> Layer<'a> {
+        Layer { scalars: Some(scalars), ..self }
+    }
+
+    /// The same layer with the given opacity.
+    pub fn with_opacity(self, opacity: f64) -> Layer<'a> {
+        Layer { opacity, ..self }
+    }
+}
+
+/// Which normals light the surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum Shading {
+    /// Area-weighted vertex normals interpolated across triangles (organic surfaces, scans).
+    Smooth,
+    /// One normal per triangle (shows facets; suits CAD parts and decimation checks).
+    Flat,
+}
+
+/// How to render: picture size, view, colours, annotations and quality.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RenderOptions {
+    /// Width (px), `1..=MAX_SIDE_PX`.
+    pub width: u32,
+    /// Height (px), `1..=MAX_SIDE_PX`.
+    pub height: u32,
+    /// Where the camera looks from (see [`crate::camera`] for the frame).
+    pub view: View,
+    /// Orthographic (default) or perspective.
+    pub projection: Projection,
+    /// Background colour.
+    pub background: Rgb,
+    /// Colour map for layers with scalars (`None`: viridis, automatic range, no label).
+    pub color_map: Option<ColorMap>,
+    /// Draw a colour-bar legend at the right when some layer has scalars.
+    pub legend: bool,
+    /// Supersampling factor per axis, `1..=MAX_SUPERSAMPLE` (2 = 4 samples per pixel).
+    pub supersample: u32,
+    /// Outline silhouettes and occluding contours of the opaque layers.
+    pub edges: bool,
+    /// Title at the top (ASCII).
+    pub title: Option<String>,
+    /// Smooth or flat normals.
+    pub shading: Shading,
+    /// Empty border around the fitted scene, as a fraction of the plot area's side, in `[0, 0.45]`.
+    pub margin: f64,
+}
+
+impl Default for RenderOptions {
+    /// 1024×768, isometric orthographic view, white background, 2×2 supersampling, smooth shading,
+    /// legend on, no edges, 5 % margin.
+    fn default() -> Self {
+        RenderOptions {
+            width: 1024,
+            height: 768,
+            view: View::Iso,
+            projection: Projection::Orthographic,
+            background: Rgb::WHITE,
+            color_map: None,
+            legend: true,
+            supersample: 2,
+            edges: false,
+            title: None,
+            shading: Shading::Smooth,
+            margin: 0.05,
+        }
+    }
+}
+
+struct LayerData<'a> {
+    mesh: &'a TriMesh,
+    screen: Vec<ScreenVertex>,
+    normals: Option<Vec<Vector3>>,
+    color: Rgb,
+    opacity: f64,
+    scalars: Option<&'a [f64]>,
+    /// Global id of the layer's first triangle.
+    offset: u32,
+}
+
+struct Scene<'a> {
+    layers: Vec<LayerData<'a>>,
+    cam: Camera,
+    cmap: Option<(ColorMapKind, f64, f64)>,
+    light: Vector3,
+    half: Vector3,
+    flat: bool,
+}
+
+impl Scene<'_> {
+    #[inline]
+    fn locate(&self, g: u32) -> (usize, usize) {
+        let li = self.layers.iter().rposition(|l| l.offset <= g).unwrap_or(0);
+        (li, (g - self.layers[li].offset) as usize)
+    }
+
+    #[inline]
+    fn screen_tri(&self, g: u32) -> [ScreenVertex; 3] {
+        let (li, t) = self.locate(g);
+        let l = &self.layers[li];
+        let [a, b, c] = l.mesh.triangles()[t];
+        [l.screen[a as usize], l.screen[b as usize], l.screen[c as usize]]
+    }
+
+    /// The shaded colour (0–255 per channel) of triangle `g` at sample position `(px, py)`.
+    fn shade(&self, g: u32, px: f64, py: f64) -> [f64; 3] {
+        let (li, t) = self.locate(g);
+        let l = &self.layers[li];
+        let idx = l.mesh.triangles()[t];
+        let s = [l.screen[idx[0] as usize], l.screen[idx[1] as usize], l.screen[idx[2] as usize]];
+        // Screen-space barycentric coordinates, made perspective-correct with 1/z.
+        let (x0, y0) = (s[0].x, s[0].y);
+        let d = (s[1].x - x0) * (s[2].y - y0) - (s[1].y - y0) * (s[2].x - x0);
+        let mut bary = if d != 0.0 {
+            let b1 = ((px - x0) * (s[2].y - y0) - (py - y0) * (s[2].x - x0)) / d;
+            let b2 = ((s[1].x - x0) * (py - y0) - (s[1].y - y0) * (px - x0)) / d;
+            [1.0 - b1 - b2, b1, b2]
+        } else {
+            [1.0 / 3.0; 3]
+        };
+        let mut sum = 0.0;
+        for (b, v) in bary.iter_mut().zip(&s) {
+            *b = b.clamp(0.0, 1.0) * v.w_inv;
+            sum += *b;
+        }
+        if sum > 0.0 {
+            for b in &mut bary {
+                *b /= sum;
+            }
+        } else {
+            bary = [1.0 / 3.0; 3];
+        }
+        let p = l.mesh.triangle(t);
+        let nf = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let to_eye = match self.cam.eye() {
+            Some(e) => e - p[0],
+            None => self.cam.to_eye,
+        };
+        let front = nf.dot(&to_eye) >= 0.0;
+        let nf_len = nf.norm();
+        let nf = if nf_len > 0.0 { nf / nf_len } else { self.cam.to_eye };
+        let mut n = match (&l.normals, self.flat) {
+            (Some(vn), false) => {
+                let v = vn[idx[0] as usize] * bary[0] + vn[idx[1] as usize] * bary[1] + vn[idx[2] as usize] * bary[2];
+                let len = v.norm();
+                if len > 0.0 {
+                    v / len
+                } else {
+                    nf
+                }
+            }
+            _ => nf,
+        };
+        if !front {
+            n = -n;
+        }
+        let base = match (l.scalars, self.cmap) {
+            (Some(sc), Some((kind, lo, hi))) => {
+                let v = sc[idx[0] as usize] * bary[0] + sc[idx[1] as usize] * bary[1] + sc[idx[2] as usize] * bary[2];
+                kind.sample((v - lo) / (hi - lo))
+            }
+            _ => l.color,
+        };
+        let diffuse = n.dot(&self.light).max(0.0);
+        let spec = n.dot(&self.half).max(0.0).powi(SHININESS);
+        let k = (AMBIENT + DIFFUSE * diffuse) * if front { 1.0 } else { BACK_FACE };
+        let hl = 255.0 * SPECULAR * spec * if front { 1.0 } else { BACK_FACE };
+        [
+            (base.r as f64 * k + hl).min(255.0),
+            (base.g as f64 * k + hl).min(255.0),
+            (base.b as f64 * k + hl).min(255.0),
+        ]
+    }
+}
+
+fn check_options(opts: &RenderOptions) -> Result<(), RenderError> {
+    let (w, h) = (opts.width, opts.height);
+    if w == 0 || h == 0 {
+        return Err(RenderError::ZeroSize { width: w, height: h });
+    }
+    if w > MAX_SIDE_PX || h > MAX_SIDE_PX {
+        return Err(RenderError::TooLarge { width: w, height: h, max: MAX_SIDE_PX });
+    }
+    let s = opts.supersample;
+    if s == 0 || s > MAX_SUPERSAMPLE {
+        return Err(RenderError::InvalidSupersample { factor: s, max: MAX_SUPERSAMPLE });
+    }
+    let samples = w as u64 * h as u64 * (s as u64).pow(2);
+    if samples > MAX_SAMPLES {
+        return Err(RenderError::TooManySamples {
+            width: w,
+            height: h,
+            supersample: s,
+            samples,
+            max: MAX_SAMPLES,
+        });
+    }
+    if !(opts.margin >= 0.0 && opts.margin <= 0.45) {
+        return Err(RenderError::InvalidOption(format!("margin {} is not in [0, 0.45]", opts.margin)));
+    }
+    Ok(())
+}
+
+#[inline]
+fn pack(z: f64, g: u32) -> u64 {
+    ((z as f32).to_bits() as u64) << 32 | g as u64
+}
+
+#[inline]
+fn unpack_z(k: u64) -> f32 {
+    f32::from_bits((k >> 32) as u32)
+}
+
+/// Renders the layers into a `width × height` picture.
+///
+/// All layers share one world frame (mm); the camera is fitted to the vertices of every layer with
+/// triangles (including hidden ones, opacity 0). Deterministic:
+/// the same layers and options give the same pixels whatever the number of threads.
+///
+/// Errors: [`RenderError::EmptyScene`] when no layer has a triangle and non-zero opacity; size, supersampling,
+/// margin, view and colour-range errors for invalid options; [`RenderError::ScalarLength`] and
+/// [`RenderError::InvalidOpacity`] for invalid layers.
+pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderError> {
+    check_options(opts)?;
+    let mut total: u64 = 0;
+    for (i, l) in layers.iter().enumerate() {
+        if !(l.opacity >= 0.0 && l.opacity <= 1.0) {
+            return Err(RenderError::InvalidOpacity { layer: i, opacity: l.opacity });
+        }
+        if let Some(s) = l.scalars {
+            if s.len() != l.mesh.n_vertices() {
+                return Err(RenderError::ScalarLength { layer: i, got: s.len(), expected: l.mesh.n_vertices() });
+            }
+        }
+        if l.opacity > 0.0 {
+            total += l.mesh.n_triangles() as u64;
+        }
+    }
+    let max_tris = u32::MAX as u64 - 1;
+    if total > max_tris {
+        return Err(RenderError::TooManyTriangles { count: total, max: max_tris });
+    }
+    let visible: Vec<&Layer> = layers.iter().filter(|l| l.opacity > 0.0 && !l.mesh.is_empty()).collect();
+    if visible.is_empty() {
+        return Err(RenderError::EmptyScene);
+    }
+
+    // Colour map and range over the visible layers' scalars.
+    let with_scalars: Vec<&[f64]> = visible.iter().filter_map(|l| l.scalars).collect();
+    let cmap_opts = opts.color_map.clone().unwrap_or_else(|| ColorMap::new(ColorMapKind::Viridis, ""));
+    let cmap = if with_scalars.is_empty() {
+        None
+    } else {
+        let (lo, hi) = cmap_opts.resolve_range(with_scalars.iter().copied())?;
+        Some((cmap_opts.kind, lo, hi))
+    };
+
+    // Layout at the final resolution, then the plot area in samples.
+    let (w, h, ss) = (opts.width, opts.height, opts.supersample);
+    let legend = match (opts.legend, cmap) {
+        (true, Some((kind, lo, hi))) => Some((kind, lo, hi, cmap_opts.label.as_str())),
+        _ => None,
+    };
+    let layout = Layout::new(w, h, opts.title.as_deref(), legend);
+    let (ws, hs) = ((w * ss) as usize, (h * ss) as usize);
+    let area = [
+        0.0,
+        (layout.title_h * ss) as f64,
+        ((w - layout.legend_w) * ss) as f64,
+        hs as f64,
+    ];
+    // The camera is fitted to every layer with triangles, hidden (opacity 0) ones included, so that
+    // hiding a layer does not move the others in the picture.
+    let framed: Vec<&Layer> = layers.iter().filter(|l| !l.mesh.is_empty()).collect();
+    let mut bbox = Aabb::EMPTY;
+    for l in &framed {
+        if let Some(b) = l.mesh.bounding_box() {
+            bbox = bbox.union(&b);
+        }
+    }
+    let cam = Camera::fit(
+        &opts.view,
+        &opts.projection,
+        &bbox,
+        framed.iter().map(|l| l.mesh.positions()),
+        area,
+        opts.margin,
+    )?;
+
+    // Per-layer screen vertices and normals.
+    let mut data = Vec::with_capacity(visible.len());
+    let mut offset = 0u32;
+    for l in &visible {
+        let screen: Vec<ScreenVertex> = l.mesh.positions().par_iter().map(|p| cam.project(p)).collect();
+        let normals = (opts.shading == Shading::Smooth).then(|| l.mesh.vertex_normals());
+        data.push(LayerData {
+            mesh: l.mesh,
+            screen,
+            normals,
+            color: l.color,
+            opacity: l.opacity,
+            scalars: l.scalars,
+            offset,
+        });
+        offset += l.mesh.n_triangles() as u32;
+    }
+    // Light: from slightly above and to the left of the eye.
+    let light = (cam.to_eye + 0.35 * cam.up - 0.2 * cam.right).normalize();
+    let half = (light + cam.to_eye).normalize();
+    let scene = Scene { layers: data, cam, cmap, light, half, flat: opts.shading == Shading::Flat };
+
+    let n_bands = hs.div_ceil(BAND_ROWS);
+    let opaque_ids: Vec<u32> = scene
+        .layers
+        .iter()
+        .filter(|l| l.opacity >= 1.0)
+        .flat_map(|l| l.offset..l.offset + l.mesh.n_triangles() as u32)
+        .collect();
+    let bins = bin(&opaque_ids, n_bands, hs, |g| scene.screen_tri(g));
+    drop(opaque_ids);
+
+    // Visibility buffer: nearest (depth, id) per sample.
+    let mut keys = vec![EMPTY; ws * hs];
+    keys.par_chunks_mut(BAND_ROWS * ws).zip(bins.par_iter()).enumerate().for_each(|(band, (buf, tris))| {
+        let row0 = band * BAND_ROWS;
+        let row1 = (row0 + BAND_ROWS).min(hs);
+        for &g in tris {
+            let v = scene.screen_tri(g);
+            raster_triangle(&v, ws, row0, row1, |x, y, z| {
+                let k = pack(z, g);
+                let slot = &mut buf[(y - row0) * ws + x];
+                if k < *slot {
+                    *slot = k;
+                }
+            });
+        }
+    });
+    drop(bins);
+
+    // Deferred shading of the opaque surface.
+    let bg = opts.background;
+    let mut color = vec![[bg.r, bg.g, bg.b]; ws * hs];
+    color.par_chunks_mut(ws).zip(keys.par_chunks(ws)).enumerate().for_each(|(y, (crow, krow))| {
+        for (x, (c, &k)) in crow.iter_mut().zip(krow).enumerate() {
+            if k != EMPTY {
+                let s = scene.shade(k as u32, x as f64 + 0.5, y as f64 + 0.5);
+                *c = [s[0].round() as u8, s[1].round() as u8, s[2].round() as u8];
+            }
+        }
+    });
+
+    if opts.edges {
+        overlay_edges(&scene, &keys, &mut color, ws, hs, ss);
+    }
+
+    draw_transparent(&scene, &keys, &mut color, ws, hs, n_bands);
+
+    // Box downsample.
+    let mut img = Image::filled(w, h, bg);
+    let n = (ss * ss) as u32;
+    img.rgba.par_chunks_mut(4 * w as usize).enumerate().for_each(|(y, row)| {
+        for x in 0..w as usize {
+            let mut acc = [0u32; 3];
+            for sy in 0..ss as usize {
+                let base = (y * ss as usize + sy) * ws + x * ss as usize;
+                for c in &color[base..base + ss as usize] {
+                    acc[0] += c[0] as u32;
+                    acc[1] += c[1] as u32;
+                    acc[2] += c[2] as u32;
+                }
+            }
+            let p = &mut row[4 * x..4 * x + 4];
+            p[0] = ((acc[0] + n / 2) / n) as u8;
+            p[1] = ((acc[1] + n / 2) / n) as u8;
+            p[2] = ((acc[2] + n / 2) / n) as u8;
+            p[3] = 255;
+        }
+    });
+
+    let text = if bg.luma() > 128.0 { Rgb::BLACK } else { Rgb::WHITE };
+    layout.draw(&mut img, opts.title.as_deref(), text);
+    Ok(img)
+}
+
+/// Darkens the samples of a surface within `ss` samples (one output pixel) of where it occludes
+/// something: the background, a farther layer, or a farther part of itself (a depth jump larger than
+/// [`EDGE_DEPTH_JUMP`] sample widths per sample). Lines therefore lie on the occluding side, one pixel wide.
+fn overlay_edges(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usize, hs: usize, ss: u32) {
+    let reach = ss as usize;
+    let zscale = scene.cam.samples_per_mm * scene.cam.depth_range_mm;
+    let thr = if zscale > 0.0 { (EDGE_DEPTH_JUMP / zscale) as f32 } else { f32::INFINITY };
+    color.par_chunks_mut(ws).enumerate().for_each(|(y, crow)| {
+        for (x, c) in crow.iter_mut().enumerate() {
+            let key = keys[y * ws + x];
+            if key == EMPTY {
+                continue;
+            }
+            let layer = scene.locate(key as u32).0;
+            let z = unpack_z(key);
+            let mut edge = false;
+            'search: for d in 1..=reach {
+                let nbrs = [
+                    (x >= d).then(|| y * ws + x - d),
+                    (x + d < ws).then(|| y * ws + x + d),
+                    (y >= d).then(|| (y - d) * ws + x),
+                    (y + d < hs).then(|| (y + d) * ws + x),
+                ];
+                for j in nbrs.into_iter().flatten() {
+                    let kn = keys[j];
+                    let occludes = kn == EMPTY || {
+                        let zn = unpack_z(kn);
+                        if scene.locate(kn as u32).0 != layer {
+                            zn > z
+                        } else {
+                            zn - z > thr * d as f32
+                        }
+                    };
+                    if occludes {
+                        edge = true;
+                        break 'search;
+                    }
+                }
+            }
+            if edge {
+                for (ch, e) in c.iter_mut().zip(EDGE_COLOR) {
+                    *ch = (*ch as f64 * (1.0 - EDGE_STRENGTH) + e * EDGE_STRENGTH).round() as u8;
+                }
+            }
+        }
+    });
+}
+
+/// Draws the transparent layers' triangles back to front over the shaded opaque surface.
+fn draw_transparent(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usize, hs: usize, n_bands: usize) {
+    let mut ids: Vec<(f64, u32)> = scene
+        .layers
+        .iter()
+        .filter(|l| l.opacity < 1.0)
+        .flat_map(|l| l.offset..l.offset + l.mesh.n_triangles() as u32)
+        .map(|g| {
+            let v = scene.screen_tri(g);
+            ((v[0].z + v[1].z + v[2].z) / 3.0, g)
+        })
+        .collect();
+    if ids.is_empty() {
+        return;
+    }
+    // Far (large z) first; equal depths in id order, so the order is total and deterministic.
+    ids.par_sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let order: Vec<u32> = ids.into_iter().map(|(_, g)| g).collect();
+    let bins = bin(&order, n_bands, hs, |g| scene.screen_tri(g));
+    color.par_chunks_mut(BAND_ROWS * ws).zip(bins.par_iter()).enumerate().for_each(|(band, (buf, tris))| {
+        let row0 = band * BAND_ROWS;
+        let row1 = (row0 + BAND_ROWS).min(hs);
+        for &g in tris {
+            let v = scene.screen_tri(g);
+            let alpha = scene.layers[scene.locate(g).0].opacity;
+            raster_triangle(&v, ws, row0, row1, |x, y, z| {
+                let i = y * ws + x;
+                let k = keys[i];
+                if k != EMPTY && (z as f32) >= unpack_z(k) {
+                    return;
+                }
+                let s = scene.shade(g, x as f64 + 0.5, y as f64 + 0.5);
+                let c = &mut buf[(y - row0) * ws + x];
+                for (ch, sv) in c.iter_mut().zip(s) {
+                    *ch = (sv * alpha + *ch as f64 * (1.0 - alpha)).round() as u8;
+                }
+            });
+        }
+    });
+}
