@@ -60,3 +60,10 @@ pub const DIRECTION_COSINE_EPS: f64 = 1e-4;
 /// series to count as uniformly spaced (positions are printed with limited decimals; 1 % of a 2 mm
 /// slice is 20 µm, well above rounding and well below a missing or duplicated slice).
 pub const SLICE_SPACING_REL_TOL: f64 = 1e-2;
+
+/// Difference of dihedral-angle cosines below which two hole triangulations count as equally
+/// smooth and the smaller area decides (Liepa's lexicographic weight). Cosines of nearly flat
+/// angles carry ~1e-16 of round-off, which must not outvote a real area difference. A cosine
+/// difference of 1e-12 is at most 1.4e-6 rad (8e-5°, next to flat) of angle, and far less at larger
+/// angles: below any difference that matters for the patch's shape.
+pub const DIHEDRAL_COS_TIE: f64 = 1e-12;

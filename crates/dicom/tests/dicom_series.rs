@@ -285,8 +285,8 @@ fn dicom_reader_skips_undefined_length_sequences_and_non_dicom_files() {
     // A compressed transfer syntax is refused, naming it.
     let p = dir.join("IM0001.dcm");
     let b = std::fs::read(&p).unwrap();
-    let s = String::from_utf8_lossy(&b[..400]).into_owned();
-    let at = s.find("1.2.840.10008.1.2.1\0").unwrap();
+    let ts = b"1.2.840.10008.1.2.1\0";
+    let at = b.windows(ts.len()).position(|w| w == ts).unwrap();
     let mut c = b.clone();
     c[at..at + 20].copy_from_slice(b"1.2.840.10008.1.2.5\0"); // RLE lossless
     std::fs::write(&p, c).unwrap();

@@ -3,8 +3,9 @@
 //! Run: `cargo run --release -p jawcad-mesh --example query_bench` (add `-- <file.obj>` to also time a
 //! real mesh, e.g. `../shared/data/mandible/artisynth_dynjaw/jaw_smooth.obj`).
 //!
-//! Inputs are procedural: a bumpy torus (major radius 30 mm, minor 10 mm, 1 mm bumps) at about 100 k
-//! and 1 M triangles. Query points are uniform surface samples jittered uniformly by up to 1 mm on
+//! Inputs are procedural: a bumpy torus (major radius 40 mm, minor 12 mm, 1 mm bumps) at about 100 k
+//! triangles (0.19 mm² per triangle: the density of a 100 k-triangle mandible; `jaw_smooth.obj` has
+//! 0.44 mm² at 41.8 k) and at 1 M triangles. Query points are uniform surface samples jittered uniformly by up to 1 mm on
 //! each axis, in random order (like snapping picked points).
 
 use jawcad_core::{Point3, Vector3};
@@ -16,7 +17,7 @@ use jawcad_mesh::TriMesh;
 use std::time::Instant;
 
 fn torus(nu: u32, nv: u32, phase: f64) -> TriMesh {
-    let (big_r, r) = (30.0, 10.0);
+    let (big_r, r) = (40.0, 12.0);
     let mut p = Vec::with_capacity((nu * nv) as usize);
     for j in 0..nv {
         for i in 0..nu {
@@ -130,6 +131,19 @@ fn bench_closest(m: &TriMesh, bvh: &Bvh) {
         nq as f64 / cq.max(1e-9) / 1e6,
         mean
     );
+    {
+        // TEMP: cached floor: the same 64 points over and over.
+        let few: Vec<Point3> = qs[..64].to_vec();
+        let (t0, c0) = (Instant::now(), thread_cpu_seconds());
+        let mut acc = 0.0;
+        for _ in 0..3000 {
+            for p in &few {
+                acc += bvh.closest_point(p).map_or(0.0, |h| h.distance_squared);
+            }
+        }
+        let (t1, c1) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
+        println!("cached floor: {:.2} M/s wall {:.2} M per CPU-s ({acc:.1})", 192000.0 / t1 / 1e6, 192000.0 / c1 / 1e6);
+    }
     let n1 = 200_000;
     let (t0, c0) = (Instant::now(), thread_cpu_seconds());
     let s: f64 = qs[..n1].iter().map(|p| bvh.closest_point(p).map_or(0.0, |h| h.distance_squared)).sum();

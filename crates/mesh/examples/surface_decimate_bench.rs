@@ -168,6 +168,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut cells = 330usize;
     let mut export: Option<std::path::PathBuf> = None;
+    let mut runs = 3usize;
+    let mut measure = true;
     let mut i = 1;
     while i < args.len() {
         match args[i].as_str() {
@@ -175,6 +177,11 @@ fn main() {
                 cells = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(cells);
                 i += 1;
             }
+            "--runs" => {
+                runs = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(runs);
+                i += 1;
+            }
+            "--no-distance" => measure = false,
             "--export" => {
                 export = args.get(i + 1).map(Into::into);
                 i += 1;
@@ -200,7 +207,7 @@ fn main() {
     let mut best = f64::INFINITY;
     let mut best_cpu = f64::INFINITY;
     let mut result = None;
-    for _ in 0..3 {
+    for _ in 0..runs {
         let c = cpu_seconds();
         let t = Instant::now();
         let r = decimate(&input, &opts).expect("decimate");
@@ -210,14 +217,18 @@ fn main() {
     }
     let Some((out, rep)) = result else { return };
     println!(
-        "jawcad decimate: {} -> {} triangles in {:.3} s wall, {:.3} s CPU (best of 3, {} threads); {}",
+        "jawcad decimate: {} -> {} triangles in {:.3} s wall, {:.3} s CPU (best of {}, {} threads); {}",
         input.n_triangles(),
         out.n_triangles(),
         best,
         best_cpu,
+        runs,
         rayon::current_num_threads(),
         serde_json_like(&rep)
     );
+    if !measure {
+        return;
+    }
     let (h, ab, ba) = hausdorff(&out, &input);
     println!("jawcad   Hausdorff {h:.4} mm (output->input {ab:.4}, input->output {ba:.4})");
     if let Some(d) = &export {

@@ -46,15 +46,6 @@ impl Node {
         self.count > 0
     }
 
-    /// Squared distance from `p` to the box (0 inside).
-    #[inline(always)]
-    pub(crate) fn distance_squared(&self, p: &[f64; 3]) -> f64 {
-        let dx = (self.min[0] - p[0]).max(p[0] - self.max[0]).max(0.0);
-        let dy = (self.min[1] - p[1]).max(p[1] - self.max[1]).max(0.0);
-        let dz = (self.min[2] - p[2]).max(p[2] - self.max[2]).max(0.0);
-        dx * dx + dy * dy + dz * dz
-    }
-
     #[inline(always)]
     pub(crate) fn overlaps(&self, b: &Aabb) -> bool {
         self.min[0] <= b.max.x
@@ -96,6 +87,120 @@ impl Node {
     }
 }
 
+/// An inner node of the 4-wide compact tree used by the closest-point search: the boxes of up to
+/// four children in `f32` (rounded outward, so they still bound their triangles; one array per axis),
+/// and for each child either a leaf (`count > 0`, triangles `child .. child + count`), an inner node
+/// (`count == 0`, `qnodes[child]`) or nothing (`child == u32::MAX`). 128 bytes, two cache lines.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct QNode {
+    min: [[f32; 4]; 3],
+    max: [[f32; 4]; 3],
+    child: [u32; 4],
+    count: [u32; 4],
+}
+
+const NO_CHILD: u32 = u32::MAX;
+
+/// Largest `f32` not above `v`.
+fn f32_down(v: f64) -> f32 {
+    let mut f = v as f32;
+    if f64::from(f) > v {
+        f = if f.is_infinite() { f32::MAX } else { f - f.abs() * f32::EPSILON - f32::MIN_POSITIVE };
+    }
+    f
+}
+
+/// Smallest `f32` not below `v`.
+fn f32_up(v: f64) -> f32 {
+    -f32_down(-v)
+}
+
+/// `a.max(b)` without the NaN handling (inputs here are never NaN; a NaN query is rejected first).
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+impl QNode {
+    /// Squared distances from `p` to the four child boxes (infinite for missing children).
+    #[inline(always)]
+    fn distances_squared(&self, p: &[f64; 3]) -> [f64; 4] {
+        let mut d = [0.0f64; 4];
+        for (k, dk) in d.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for a in 0..3 {
+                let e = fmax(fmax(f64::from(self.min[a][k]) - p[a], p[a] - f64::from(self.max[a][k])), 0.0);
+                s += e * e;
+            }
+            *dk = s;
+        }
+        d
+    }
+}
+
+/// The 4-wide compact form of `nodes`: each binary inner node takes its children, and an inner
+/// child is replaced by its own two children. A leaf root becomes one node with one child.
+fn build_qnodes(nodes: &[Node]) -> Vec<QNode> {
+    let Some(root) = nodes.first() else { return Vec::new() };
+    let empty = QNode {
+        min: [[f32::INFINITY; 4]; 3],
+        max: [[f32::NEG_INFINITY; 4]; 3],
+        child: [NO_CHILD; 4],
+        count: [0; 4],
+    };
+    let set = |q: &mut QNode, k: usize, n: &Node| {
+        for a in 0..3 {
+            q.min[a][k] = f32_down(n.min[a]);
+            q.max[a][k] = f32_up(n.max[a]);
+        }
+    };
+    if root.is_leaf() {
+        let mut q = empty;
+        set(&mut q, 0, root);
+        q.child[0] = root.index;
+        q.count[0] = root.count;
+        return vec![q];
+    }
+    let mut out = vec![empty];
+    let mut todo = vec![(0usize, 0usize)];
+    while let Some((b, slot)) = todo.pop() {
+        let l = nodes[b].index as usize;
+        let mut kids = [0usize; 4];
+        let mut nk = 0;
+        for c in [l, l + 1] {
+            if nodes[c].is_leaf() {
+                kids[nk] = c;
+                nk += 1;
+            } else {
+                let g = nodes[c].index as usize;
+                kids[nk] = g;
+                kids[nk + 1] = g + 1;
+                nk += 2;
+            }
+        }
+        let mut q = empty;
+        for (k, &c) in kids[..nk].iter().enumerate() {
+            let cn = &nodes[c];
+            set(&mut q, k, cn);
+            if cn.is_leaf() {
+                q.child[k] = cn.index;
+                q.count[k] = cn.count;
+            } else {
+                q.child[k] = out.len() as u32;
+                out.push(empty);
+                todo.push((c, q.child[k] as usize));
+            }
+        }
+        out[slot] = q;
+    }
+    out
+}
+
 /// The closest point of a mesh to a query point.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ClosestHit {
@@ -133,6 +238,8 @@ pub struct RayHit {
 #[derive(Clone, Debug)]
 pub struct Bvh {
     pub(crate) nodes: Vec<Node>,
+    /// The inner nodes again in a compact form for closest-point search (one cache line each).
+    qnodes: Vec<QNode>,
     /// Triangle corners in BVH order.
     pub(crate) tris: Vec<[Point3; 3]>,
     /// Original triangle id of each position in BVH order.
@@ -367,6 +474,11 @@ fn morton3(x: u64, y: u64, z: u64) -> u64 {
 }
 
 #[inline(always)]
+fn finite(p: &Point3) -> bool {
+    p.x.is_finite() && p.y.is_finite() && p.z.is_finite()
+}
+
+#[inline(always)]
 fn arr(p: &Point3) -> [f64; 3] {
     [p.x, p.y, p.z]
 }
@@ -387,7 +499,7 @@ impl Bvh {
     pub fn build(mesh: &TriMesh) -> Bvh {
         let n = mesh.n_triangles();
         if n == 0 {
-            return Bvh { nodes: Vec::new(), tris: Vec::new(), ids: Vec::new() };
+            return Bvh { nodes: Vec::new(), qnodes: Vec::new(), tris: Vec::new(), ids: Vec::new() };
         }
         let pos = mesh.positions();
         let tri = mesh.triangles();
@@ -416,7 +528,8 @@ impl Bvh {
                 [pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]]
             })
             .collect();
-        Bvh { nodes, tris, ids: idx }
+        let qnodes = build_qnodes(&nodes);
+        Bvh { nodes, qnodes, tris, ids: idx }
     }
 
     /// Number of triangles.
@@ -437,13 +550,16 @@ impl Bvh {
         })
     }
 
-    /// The closest point of the surface to `p`; `None` only for an empty mesh.
+    /// The closest point of the surface to `p`; `None` only for an empty mesh or a non-finite `p`.
     pub fn closest_point(&self, p: &Point3) -> Option<ClosestHit> {
         self.closest_point_within(p, f64::INFINITY)
     }
 
     /// The closest point of the surface to `p` if it is at distance² at most `max_d2` (mm²).
     pub fn closest_point_within(&self, p: &Point3, max_d2: f64) -> Option<ClosestHit> {
+        if !finite(p) {
+            return None;
+        }
         let mut best = Best { d2: max_d2, pos: u32::MAX, id: u32::MAX, point: *p, bary: [0.0; 3] };
         self.closest_search(p, &mut best, &mut Vec::new());
         (best.pos != u32::MAX).then(|| ClosestHit {
@@ -476,41 +592,49 @@ impl Bvh {
             out[..n].iter_mut().for_each(|o| *o = None);
             return;
         };
-        // Morton keys over the mesh's box (points outside are clamped onto it).
+        // Morton keys (10 bits per axis over the mesh's box; points outside are clamped onto it)
+        // with the query index in the low 32 bits: one u64 sort, ties impossible.
         let lo = root.min;
         let ext = [root.max[0] - lo[0], root.max[1] - lo[1], root.max[2] - lo[2]];
-        let scale: [f64; 3] = std::array::from_fn(|k| if ext[k] > 0.0 { 1048575.0 / ext[k] } else { 0.0 });
-        let mut order: Vec<(u64, u32)> = ps[..n]
+        let scale: [f64; 3] = std::array::from_fn(|k| if ext[k] > 0.0 { 1023.0 / ext[k] } else { 0.0 });
+        let t0 = std::time::Instant::now();
+        let mut order: Vec<u64> = ps[..n]
             .par_iter()
             .enumerate()
             .map(|(i, p)| {
-                let q = |v: f64, k: usize| ((v - lo[k]) * scale[k]).clamp(0.0, 1048575.0) as u64;
-                (morton3(q(p.x, 0), q(p.y, 1), q(p.z, 2)), i as u32)
+                let q = |v: f64, k: usize| ((v - lo[k]) * scale[k]).clamp(0.0, 1023.0) as u64;
+                morton3(q(p.x, 0), q(p.y, 1), q(p.z, 2)) << 32 | i as u64
             })
             .collect();
         order.par_sort_unstable();
-        let sorted: Vec<Option<ClosestHit>> = order
-            .par_chunks(CHUNK)
-            .flat_map_iter(|chunk| {
-                let mut prev: Option<u32> = None;
-                let mut stack = Vec::with_capacity(STACK);
-                chunk
-                    .iter()
-                    .map(|&(_, i)| {
-                        let h = self.closest_seeded(&ps[i as usize], prev, &mut stack);
-                        prev = h.map(|h| h.pos);
-                        h.map(|h| ClosestHit {
-                            point: h.point,
-                            triangle: h.id,
-                            distance_squared: h.d2,
-                            barycentric: h.bary,
-                        })
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect();
-        for (&(_, i), h) in order.iter().zip(sorted) {
-            out[i as usize] = h;
+        let t1 = t0.elapsed().as_secs_f64();
+        let sp: Vec<Point3> = order.par_iter().map(|&k| ps[k as u32 as usize]).collect();
+        let t2 = t0.elapsed().as_secs_f64();
+        let mut sorted: Vec<Option<ClosestHit>> = vec![None; n];
+        sorted.par_chunks_mut(CHUNK).zip(sp.par_chunks(CHUNK)).for_each(|(o, p)| {
+            let mut prev: Option<u32> = None;
+            let mut stack = Vec::with_capacity(STACK);
+            for (oi, pi) in o.iter_mut().zip(p) {
+                let h = self.closest_seeded(pi, prev, &mut stack);
+                prev = h.map(|h| h.pos);
+                *oi = h.map(|h| ClosestHit {
+                    point: h.point,
+                    triangle: h.id,
+                    distance_squared: h.d2,
+                    barycentric: h.bary,
+                });
+            }
+        });
+        let t3 = t0.elapsed().as_secs_f64();
+        // Back to input order: inverse permutation, then a parallel gather.
+        let mut inv = vec![0u32; n];
+        for (k, &key) in order.iter().enumerate() {
+            inv[key as u32 as usize] = k as u32;
+        }
+        out[..n].par_iter_mut().zip(inv.par_iter()).for_each(|(o, &k)| *o = sorted[k as usize]);
+        let t4 = t0.elapsed().as_secs_f64();
+        if std::env::var_os("JAWCAD_BVH_PROFILE").is_some() {
+            eprintln!("sort {t1:.3} gather {:.3} search {:.3} scatter {:.3}", t2 - t1, t3 - t2, t4 - t3);
         }
     }
 
@@ -519,7 +643,7 @@ impl Bvh {
     /// answer equals the unseeded one.
     #[inline]
     fn closest_seeded(&self, p: &Point3, seed: Option<u32>, stack: &mut Vec<(u32, f64)>) -> Option<Best> {
-        if self.nodes.is_empty() {
+        if self.nodes.is_empty() || !finite(p) {
             return None;
         }
         let mut best = Best { d2: f64::INFINITY, pos: u32::MAX, id: u32::MAX, point: *p, bary: [0.0; 3] };
@@ -538,55 +662,79 @@ impl Bvh {
         Some(best)
     }
 
-    /// Depth-first closest-point search, nearer child first, improving `best` in place.
+    /// Depth-first closest-point search over the compact nodes, nearer child first, improving `best`
+    /// in place. Leaf children are searched as soon as they are reached.
     #[inline]
     fn closest_search(&self, p: &Point3, best: &mut Best, stack: &mut Vec<(u32, f64)>) {
-        let Some(root) = self.nodes.first() else { return };
-        let pa = arr(p);
-        if root.distance_squared(&pa) > best.d2 {
+        if self.qnodes.is_empty() {
             return;
         }
+        let pa = arr(p);
         stack.clear();
         let mut node = 0u32;
         loop {
-            let nd = &self.nodes[node as usize];
-            if nd.is_leaf() {
-                let s = nd.index as usize;
-                for k in s..s + nd.count as usize {
-                    let [a, b, c] = &self.tris[k];
-                    let r = closest_point_triangle(p, a, b, c);
-                    if r.distance_squared <= best.d2 {
-                        let id = self.ids[k];
-                        if r.distance_squared < best.d2 || id < best.id {
-                            *best = Best {
-                                d2: r.distance_squared,
-                                pos: k as u32,
-                                id,
-                                point: r.point,
-                                bary: r.barycentric,
-                            };
-                        }
+            let q = &self.qnodes[node as usize];
+            let d = q.distances_squared(&pa);
+            // Children that may hold a better hit, nearest first (insertion sort of at most four).
+            let mut idx = [0usize; 4];
+            let mut m = 0;
+            for k in 0..4 {
+                if q.child[k] != NO_CHILD && d[k] <= best.d2 {
+                    let mut j = m;
+                    while j > 0 && d[idx[j - 1]] > d[k] {
+                        idx[j] = idx[j - 1];
+                        j -= 1;
                     }
+                    idx[j] = k;
+                    m += 1;
                 }
-            } else {
-                let l = nd.index;
-                let dl = self.nodes[l as usize].distance_squared(&pa);
-                let dr = self.nodes[l as usize + 1].distance_squared(&pa);
-                let (near, dn, far, df) = if dl <= dr { (l, dl, l + 1, dr) } else { (l + 1, dr, l, dl) };
-                if dn <= best.d2 {
-                    if df <= best.d2 {
-                        stack.push((far, df));
-                    }
-                    node = near;
+            }
+            let mut inner = [(0u32, 0.0f64); 4];
+            let mut ni = 0;
+            for &k in &idx[..m] {
+                if d[k] > best.d2 {
                     continue;
                 }
+                if q.count[k] > 0 {
+                    let s = q.child[k] as usize;
+                    self.search_leaf(p, s, s + q.count[k] as usize, best);
+                } else {
+                    inner[ni] = (q.child[k], d[k]);
+                    ni += 1;
+                }
+            }
+            if ni > 0 {
+                for j in (1..ni).rev() {
+                    stack.push(inner[j]);
+                }
+                node = inner[0].0;
+                continue;
             }
             // Pop the next node that can still hold a better hit.
             loop {
-                let Some((n, d)) = stack.pop() else { return };
-                if d <= best.d2 {
+                let Some((n, dn)) = stack.pop() else { return };
+                if dn <= best.d2 {
                     node = n;
                     break;
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn search_leaf(&self, p: &Point3, s: usize, e: usize, best: &mut Best) {
+        for (k, [a, b, c]) in self.tris[s..e].iter().enumerate() {
+            let r = closest_point_triangle(p, a, b, c);
+            if r.distance_squared <= best.d2 {
+                let id = self.ids[s + k];
+                if r.distance_squared < best.d2 || id < best.id {
+                    *best = Best {
+                        d2: r.distance_squared,
+                        pos: (s + k) as u32,
+                        id,
+                        point: r.point,
+                        bary: r.barycentric,
+                    };
                 }
             }
         }

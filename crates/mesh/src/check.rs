@@ -271,7 +271,13 @@ impl fmt::Display for CheckReport {
                 }
             )?;
         }
-        writeln!(f, "{:<w$}{} ({} non-manifold edges)", "edge-manifold", yes_no(self.edge_manifold), self.non_manifold_edges)?;
+        writeln!(
+            f,
+            "{:<w$}{} ({} non-manifold edges)",
+            "edge-manifold",
+            yes_no(self.edge_manifold),
+            self.non_manifold_edges
+        )?;
         writeln!(
             f,
             "{:<w$}{} ({} non-manifold vertices)",
@@ -365,21 +371,36 @@ fn find_self_intersections(mesh: &TriMesh, max_pairs: usize) -> Option<SelfInter
     Some(SelfIntersectionSummary { count: si.count, first_pairs: si.first_pairs })
 }
 
-/// Counts triangles whose vertex set repeats that of an earlier triangle.
+/// Flags the triangles whose vertex set repeats that of an earlier triangle (either orientation).
 pub fn duplicate_triangle_flags(mesh: &TriMesh) -> Vec<bool> {
+    duplicate_triangle_flags_with(mesh, &EdgeTopology::new(mesh))
+}
+
+/// [`duplicate_triangle_flags`] with the topology already built: two triangles with the same three
+/// distinct vertices share all their edges, so only the other triangles on a triangle's first edge
+/// need comparing (linear time). Triangles with a repeated index are compared by sorting.
+pub fn duplicate_triangle_flags_with(mesh: &TriMesh, topo: &EdgeTopology) -> Vec<bool> {
     let tris = mesh.triangles();
-    let mut keys: Vec<([u32; 3], u32)> = tris
-        .iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let mut k = *tri;
-            k.sort_unstable();
-            (k, t as u32)
-        })
-        .collect();
-    keys.sort_unstable();
+    let key = |t: usize| {
+        let mut k = tris[t];
+        k.sort_unstable();
+        k
+    };
     let mut dup = vec![false; tris.len()];
-    for w in keys.windows(2) {
+    let mut loose: Vec<([u32; 3], u32)> = Vec::new();
+    for (t, te) in topo.triangle_edges().iter().enumerate() {
+        if te[0] == NONE {
+            loose.push((key(t), t as u32));
+            continue;
+        }
+        let on_edge = topo.edge_triangles(te[0] as usize);
+        if on_edge.len() > 1 {
+            let kt = key(t);
+            dup[t] = on_edge.iter().take_while(|&&u| (u as usize) < t).any(|&u| key(u as usize) == kt);
+        }
+    }
+    loose.sort_unstable();
+    for w in loose.windows(2) {
         if w[0].0 == w[1].0 {
             dup[w[1].1 as usize] = true;
         }
@@ -404,7 +425,12 @@ pub fn check(mesh: &TriMesh, opts: &CheckOptions) -> CheckReport {
 }
 
 /// [`check`] with the topology and components already built.
-pub fn check_with(mesh: &TriMesh, topo: &EdgeTopology, comps: &Components, opts: &CheckOptions) -> CheckReport {
+pub fn check_with(
+    mesh: &TriMesh,
+    topo: &EdgeTopology,
+    comps: &Components,
+    opts: &CheckOptions,
+) -> CheckReport {
     let tris = mesh.triangles();
     let pos = mesh.positions();
     let nt = tris.len();
@@ -433,7 +459,7 @@ pub fn check_with(mesh: &TriMesh, topo: &EdgeTopology, comps: &Components, opts:
             c_vol[ci as usize] += v;
         }
     }
-    let duplicate_triangles = duplicate_triangle_flags(mesh).iter().filter(|&&d| d).count();
+    let duplicate_triangles = duplicate_triangle_flags_with(mesh, topo).iter().filter(|&&d| d).count();
 
     // Edges.
     let mut c_edges = vec![0usize; nc];
@@ -457,29 +483,52 @@ pub fn check_with(mesh: &TriMesh, topo: &EdgeTopology, comps: &Components, opts:
         }
     }
 
-    // Vertices and fans, per (component, vertex).
-    let (parent, is_root) = topo.corner_fans(mesh);
-    drop(parent);
-    let mut pairs: Vec<(u32, u32, bool)> = Vec::with_capacity(3 * nt);
+    // Vertices and fans, per (component, vertex). A vertex's corners normally all lie in one
+    // component (its "primary", that of its first corner); corners in other components (vertices
+    // where pieces touch) are rare and collected apart, so no sort over all corners is needed.
+    let (_, is_root) = topo.corner_fans(mesh);
+    let nv = mesh.n_vertices();
+    let mut primary = vec![NONE; nv];
+    let mut primary_roots = vec![0u32; nv];
+    let mut extra: Vec<(u32, u32, bool)> = Vec::new();
     for t in 0..nt {
         let ci = comps.per_triangle[t];
         if ci == NONE {
             continue;
         }
         for i in 0..3 {
-            pairs.push((ci, tris[t][i], is_root[3 * t + i]));
+            let v = tris[t][i] as usize;
+            let root = is_root[3 * t + i];
+            if primary[v] == NONE {
+                primary[v] = ci;
+            }
+            if primary[v] == ci {
+                primary_roots[v] += root as u32;
+            } else {
+                extra.push((ci, v as u32, root));
+            }
         }
     }
-    pairs.sort_unstable();
+    extra.sort_unstable();
     let mut c_vertices = vec![0usize; nc];
-    let mut fans = vec![0u32; mesh.n_vertices()];
-    let mut used = vec![false; mesh.n_vertices()];
+    let mut fans = vec![0u32; nv];
+    let mut used = vec![false; nv];
+    for v in 0..nv {
+        if primary[v] != NONE {
+            c_vertices[primary[v] as usize] += 1;
+            if primary_roots[v] > 1 {
+                c_bad[primary[v] as usize] = true;
+            }
+            fans[v] = primary_roots[v];
+            used[v] = true;
+        }
+    }
     let mut i = 0;
-    while i < pairs.len() {
-        let (ci, v, _) = pairs[i];
+    while i < extra.len() {
+        let (ci, v, _) = extra[i];
         let mut roots = 0;
-        while i < pairs.len() && pairs[i].0 == ci && pairs[i].1 == v {
-            roots += pairs[i].2 as u32;
+        while i < extra.len() && extra[i].0 == ci && extra[i].1 == v {
+            roots += extra[i].2 as u32;
             i += 1;
         }
         c_vertices[ci as usize] += 1;
@@ -487,7 +536,6 @@ pub fn check_with(mesh: &TriMesh, topo: &EdgeTopology, comps: &Components, opts:
             c_bad[ci as usize] = true;
         }
         fans[v as usize] += roots;
-        used[v as usize] = true;
     }
     // A vertex shared by two components (touching at a point) has one fan in each: non-manifold.
     let non_manifold_vertices = fans.iter().filter(|&&f| f > 1).count();
@@ -543,7 +591,8 @@ pub fn check_with(mesh: &TriMesh, topo: &EdgeTopology, comps: &Components, opts:
         genus_sum = None;
     }
 
-    let edge_length = Stats::from_iter(topo.edges().iter().map(|&[a, b]| (pos[a as usize] - pos[b as usize]).norm()));
+    let edge_length =
+        Stats::from_iter(topo.edges().iter().map(|&[a, b]| (pos[a as usize] - pos[b as usize]).norm()));
     let angle_deg = Stats::from_iter(tris.iter().flat_map(|tri| {
         let p = [pos[tri[0] as usize], pos[tri[1] as usize], pos[tri[2] as usize]];
         let mut out = [f64::NAN; 3];

@@ -112,6 +112,8 @@ const LOCKED: u8 = 2;
 const BOUNDARY_WEIGHT: f64 = 10.0;
 /// Largest neighbour list a collapse examines; beyond it the collapse is rejected (topology).
 const MAX_FAN: usize = 96;
+/// Passes with fewer candidates than this run serially in global cost order.
+const MIN_PARALLEL_CANDIDATES: usize = 20_000;
 /// Spatial blocks per axis for the visiting order of collapses.
 const BLOCKS_PER_AXIS: usize = 16;
 /// Blocks per axis of one parallel region (so 4³ = 64 regions).
@@ -213,16 +215,20 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
-/// Compressed vertex → triangle incidence of the current triangles.
+/// Compressed vertex → fan incidence of the current triangles: for every triangle at a vertex,
+/// its other two corners in counter-clockwise order (`next`, `prev`), so a fan is read without
+/// touching the triangle array.
 struct Incidence {
     off: Vec<u32>,
-    tri: Vec<u32>,
+    fan: Vec<[u32; 2]>,
+    /// The vertex each fan slot belongs to.
+    own: Vec<u32>,
     cursor: Vec<u32>,
 }
 
 impl Incidence {
     fn new(n: usize) -> Self {
-        Incidence { off: vec![0; n + 1], tri: Vec::new(), cursor: vec![0; n] }
+        Incidence { off: vec![0; n + 1], fan: Vec::new(), own: Vec::new(), cursor: vec![0; n] }
     }
 
     fn rebuild(&mut self, tris: &[[u32; 3]]) {
@@ -237,36 +243,26 @@ impl Incidence {
             self.off[i + 1] += self.off[i];
         }
         self.cursor.copy_from_slice(&self.off[..n]);
-        self.tri.resize(self.off[n] as usize, 0);
-        for (ti, t) in tris.iter().enumerate() {
-            for &v in t {
-                let c = &mut self.cursor[v as usize];
-                self.tri[*c as usize] = ti as u32;
+        self.fan.resize(self.off[n] as usize, [0, 0]);
+        self.own.resize(self.off[n] as usize, 0);
+        for t in tris {
+            for k in 0..3 {
+                let c = &mut self.cursor[t[k] as usize];
+                self.fan[*c as usize] = [t[(k + 1) % 3], t[(k + 2) % 3]];
+                self.own[*c as usize] = t[k];
                 *c += 1;
             }
         }
     }
 
     #[inline]
-    fn of(&self, v: u32) -> &[u32] {
-        &self.tri[self.off[v as usize] as usize..self.off[v as usize + 1] as usize]
-    }
-}
-
-/// The corner after and before `v` in triangle `t` (`t` must contain `v`).
-#[inline]
-fn next_prev(t: [u32; 3], v: u32) -> (u32, u32) {
-    if t[0] == v {
-        (t[1], t[2])
-    } else if t[1] == v {
-        (t[2], t[0])
-    } else {
-        (t[0], t[1])
+    fn of(&self, v: u32) -> &[[u32; 2]] {
+        &self.fan[self.off[v as usize] as usize..self.off[v as usize + 1] as usize]
     }
 }
 
 /// Classifies vertex `v`: flags and valence (number of distinct neighbours), from its fan.
-fn classify(v: u32, tris: &[[u32; 3]], inc: &Incidence) -> (u8, u32) {
+fn classify(v: u32, inc: &Incidence) -> (u8, u32) {
     let fan = inc.of(v);
     if fan.is_empty() {
         return (LOCKED, 0);
@@ -275,12 +271,11 @@ fn classify(v: u32, tris: &[[u32; 3]], inc: &Incidence) -> (u8, u32) {
         return (LOCKED, 0);
     }
     let mut buf = [(0u32, 0u32); MAX_FAN];
-    for (i, &t) in fan.iter().enumerate() {
-        let tr = tris[t as usize];
-        if tr[0] == tr[1] || tr[1] == tr[2] || tr[0] == tr[2] {
+    for (i, &[x, y]) in fan.iter().enumerate() {
+        if x == v || y == v || x == y {
             return (LOCKED, 0);
         }
-        buf[i] = next_prev(tr, v);
+        buf[i] = (x, y);
     }
     let np = &buf[..fan.len()];
     // Manifold: no two triangles share a `next` (or a `prev`).
@@ -373,7 +368,13 @@ impl State {
     /// Position and cost (mean squared plane distance, mm²) of collapsing edge `a`–`b`.
     #[inline]
     fn plan(&self, a: u32, b: u32) -> ([f64; 3], f64) {
-        let q = self.quad[a as usize].sum(&self.quad[b as usize]);
+        self.plan_with(&self.quad[a as usize], a, b)
+    }
+
+    /// [`Self::plan`] with the quadric of `a` already loaded.
+    #[inline]
+    fn plan_with(&self, qa: &Quadric, a: u32, b: u32) -> ([f64; 3], f64) {
+        let q = qa.sum(&self.quad[b as usize]);
         let ba = self.flags(a) & BOUNDARY != 0;
         let bb = self.flags(b) & BOUNDARY != 0;
         let p = if ba && !bb {
@@ -427,7 +428,6 @@ struct GreedyOut {
 #[allow(clippy::too_many_arguments)]
 fn greedy(
     st: &State,
-    tris: &[[u32; 3]],
     inc: &Incidence,
     keys: &[u64],
     blocked: bool,
@@ -441,13 +441,12 @@ fn greedy(
             break;
         }
         let cbits = if blocked { (((key >> 32) & 0xffff) as u32) << 16 } else { (key >> 32) as u32 };
-        let eid = (key & 0xffff_ffff) as usize;
-        let (t, k) = (tris[eid / 3], eid % 3);
-        let (a, b) = (t[k], t[(k + 1) % 3]);
+        let slot = (key & 0xffff_ffff) as usize;
+        let (a, b) = (inc.own[slot], inc.fan[slot][0]);
         if st.plock[a as usize].load(Relaxed) || st.plock[b as usize].load(Relaxed) {
             continue;
         }
-        match try_collapse(st, tris, inc, a, b, cos_min, region) {
+        match try_collapse(st, inc, a, b, cos_min, region, need - out.removed) {
             Ok(nopp) => {
                 out.merges.push((a, b));
                 out.removed += nopp;
@@ -455,7 +454,8 @@ fn greedy(
             }
             Err(Reject::Flip) => out.rejected_flip += 1,
             Err(Reject::Topology) => out.rejected_topology += 1,
-            Err(Reject::Seam) => out.deferred.push((cbits as u64) << 32 | eid as u64),
+            Err(Reject::Budget) => {}
+            Err(Reject::Seam) => out.deferred.push((cbits as u64) << 32 | slot as u64),
         }
     }
     out
@@ -503,12 +503,83 @@ pub fn decimate(
 
     let n = mesh.n_vertices();
     let center = mesh.bounding_box().map(|b| b.center()).unwrap_or_else(Point3::origin);
-    let pos: Vec<[f64; 3]> = mesh
+    let pos0: Vec<[f64; 3]> = mesh
         .positions()
         .par_iter()
+        .with_min_len(4096)
         .map(|p| [p.x - center.x, p.y - center.y, p.z - center.z])
         .collect();
-    let mut tris: Vec<[u32; 3]> = mesh.triangles().to_vec();
+    // Spatial block of each vertex on a 16³ grid over the bounding box, numbered region-major:
+    // 4×4×4 regions of 4×4×4 blocks each, so that a region's blocks are contiguous.
+    let vblock0: Vec<u16> = {
+        let bb = mesh.bounding_box();
+        let (lo, ext) = bb
+            .map(|b| (b.min - center, b.extent()))
+            .unwrap_or((jawcad_core::Vector3::zeros(), jawcad_core::Vector3::zeros()));
+        pos0.par_iter()
+            .with_min_len(4096)
+            .map(|p| {
+                let mut c = [0usize; 3];
+                for k in 0..3 {
+                    let f = if ext[k] > 0.0 { (p[k] - lo[k]) / ext[k] } else { 0.0 };
+                    c[k] = ((f * BLOCKS_PER_AXIS as f64) as usize).min(BLOCKS_PER_AXIS - 1);
+                }
+                let r = RBLOCKS;
+                let rpa = BLOCKS_PER_AXIS / r;
+                let region = c[0] / r + rpa * (c[1] / r + rpa * (c[2] / r));
+                let local = c[0] % r + r * (c[1] % r + r * (c[2] % r));
+                (region * r * r * r + local) as u16
+            })
+            .collect()
+    };
+    // Renumber vertices by block (stable counting sort) and order the triangles by the block of
+    // their first corner, so that every block's data is contiguous in memory.
+    let n_blocks = BLOCKS_PER_AXIS * BLOCKS_PER_AXIS * BLOCKS_PER_AXIS;
+    let mut new_of_old = vec![0u32; n];
+    let mut old_of_new = vec![0u32; n];
+    {
+        let mut cur = vec![0u32; n_blocks + 1];
+        for &b in &vblock0 {
+            cur[b as usize + 1] += 1;
+        }
+        for i in 0..n_blocks {
+            cur[i + 1] += cur[i];
+        }
+        for (v, &b) in vblock0.iter().enumerate() {
+            let c = &mut cur[b as usize];
+            new_of_old[v] = *c;
+            old_of_new[*c as usize] = v as u32;
+            *c += 1;
+        }
+    }
+    let pos: Vec<[f64; 3]> = old_of_new.par_iter().with_min_len(4096).map(|&o| pos0[o as usize]).collect();
+    let vblock: Vec<u16> = old_of_new.par_iter().with_min_len(4096).map(|&o| vblock0[o as usize]).collect();
+    drop(pos0);
+    drop(vblock0);
+    drop(old_of_new);
+    let mut tris: Vec<[u32; 3]> = {
+        let renum: Vec<[u32; 3]> = mesh
+            .triangles()
+            .par_iter()
+            .with_min_len(4096)
+            .map(|t| [new_of_old[t[0] as usize], new_of_old[t[1] as usize], new_of_old[t[2] as usize]])
+            .collect();
+        let mut cur = vec![0u32; n_blocks + 1];
+        for t in &renum {
+            cur[vblock[t[0] as usize] as usize + 1] += 1;
+        }
+        for i in 0..n_blocks {
+            cur[i + 1] += cur[i];
+        }
+        let mut sorted = vec![[0u32; 3]; renum.len()];
+        for t in &renum {
+            let c = &mut cur[vblock[t[0] as usize] as usize];
+            sorted[*c as usize] = *t;
+            *c += 1;
+        }
+        sorted
+    };
+    drop(new_of_old);
     let t00 = std::time::Instant::now();
     let mut inc = Incidence::new(n);
     inc.rebuild(&tris);
@@ -516,40 +587,31 @@ pub fn decimate(
 
     // Classify vertices (parallel, order-independent).
     let cls: Vec<(u8, u32)> =
-        (0..n as u32).into_par_iter().with_min_len(4096).map(|v| classify(v, &tris, &inc)).collect();
-    let flags: Vec<u8> = cls.iter().map(|c| c.0).collect();
-    let valence: Vec<u32> = cls.iter().map(|c| c.1).collect();
+        (0..n as u32).into_par_iter().with_min_len(4096).map(|v| classify(v, &inc)).collect();
+    let flags: Vec<u8> = cls.par_iter().map(|c| c.0).collect();
+    let valence: Vec<u32> = cls.par_iter().map(|c| c.1).collect();
     drop(cls);
     let nonmanifold = (0..n).filter(|&v| flags[v] & LOCKED != 0 && !inc.of(v as u32).is_empty()).count();
 
-    // Face quadrics: per triangle, then summed per vertex in incidence order (deterministic).
-    let face_q: Vec<Quadric> = tris
-        .par_iter()
-        .with_min_len(4096)
-        .map(|t| {
-            let (a, b, c) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
-            let nrm = cross(sub(b, a), sub(c, a));
-            let l = dot(nrm, nrm).sqrt();
-            if l > 0.0 {
-                let u = [nrm[0] / l, nrm[1] / l, nrm[2] / l];
-                Quadric::plane(u, -dot(u, a), 0.5 * l)
-            } else {
-                Quadric::default()
-            }
-        })
-        .collect();
+    // Vertex quadrics: the area-weighted planes of the fan, summed in fan order (deterministic).
     let mut quad: Vec<Quadric> = (0..n as u32)
         .into_par_iter()
         .with_min_len(4096)
         .map(|v| {
             let mut q = Quadric::default();
-            for &t in inc.of(v) {
-                q.add(&face_q[t as usize]);
+            let a = pos[v as usize];
+            for &[x, y] in inc.of(v) {
+                let (b, c) = (pos[x as usize], pos[y as usize]);
+                let nrm = cross(sub(b, a), sub(c, a));
+                let l = dot(nrm, nrm).sqrt();
+                if l > 0.0 {
+                    let u = [nrm[0] / l, nrm[1] / l, nrm[2] / l];
+                    q.add(&Quadric::plane(u, -dot(u, a), 0.5 * l));
+                }
             }
             q
         })
         .collect();
-    drop(face_q);
     if opts.boundary == BoundaryPolicy::Preserve {
         // Boundary constraint planes: through each boundary edge, perpendicular to its face.
         for t in &tris {
@@ -558,7 +620,7 @@ pub fn decimate(
                 if flags[a as usize] & flags[b as usize] & BOUNDARY == 0 {
                     continue;
                 }
-                let reverse = inc.of(a).iter().any(|&s| next_prev(tris[s as usize], a).1 == b);
+                let reverse = inc.of(a).iter().any(|q| q[1] == b);
                 if reverse {
                     continue;
                 }
@@ -579,30 +641,7 @@ pub fn decimate(
     if std::env::var_os("JAWCAD_TRACE").is_some() {
         eprintln!("setup: inc {:.3} total {:.3}", t_inc0, t00.elapsed().as_secs_f64());
     }
-    // Spatial block of each vertex on a 16³ grid over the bounding box, numbered region-major:
-    // 4×4×4 regions of 4×4×4 blocks each, so that a region's blocks are contiguous.
-    let vblock: Vec<u16> = {
-        let bb = mesh.bounding_box();
-        let (lo, ext) = bb
-            .map(|b| (b.min - center, b.extent()))
-            .unwrap_or((jawcad_core::Vector3::zeros(), jawcad_core::Vector3::zeros()));
-        pos.par_iter()
-            .with_min_len(4096)
-            .map(|p| {
-                let mut c = [0usize; 3];
-                for k in 0..3 {
-                    let f = if ext[k] > 0.0 { (p[k] - lo[k]) / ext[k] } else { 0.0 };
-                    c[k] = ((f * BLOCKS_PER_AXIS as f64) as usize).min(BLOCKS_PER_AXIS - 1);
-                }
-                let r = RBLOCKS;
-                let rpa = BLOCKS_PER_AXIS / r;
-                let region = c[0] / r + rpa * (c[1] / r + rpa * (c[2] / r));
-                let local = c[0] % r + r * (c[1] % r + r * (c[2] % r));
-                (region * r * r * r + local) as u16
-            })
-            .collect()
-    };
-    let vregion: Vec<u8> = vblock.iter().map(|&b| (b as usize / (RBLOCKS * RBLOCKS * RBLOCKS)) as u8).collect();
+    let vregion: Vec<u8> = vblock.par_iter().map(|&b| (b as usize / (RBLOCKS * RBLOCKS * RBLOCKS)) as u8).collect();
     let st = State {
         pos: pos.iter().flatten().map(|c| AtomicU64::new(c.to_bits())).collect(),
         quad,
@@ -630,6 +669,8 @@ pub fn decimate(
     };
 
     let mut full_rank = false;
+    let mut order: Vec<u64> = Vec::new();
+    let mut spare: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
     let policy = opts.boundary;
     let mut first = true;
     while tris.len() > target && report.passes < 1000 {
@@ -640,41 +681,41 @@ pub fn decimate(
         let t_inc = tm.elapsed().as_secs_f64();
         first = false;
         report.passes += 1;
-        // 1. Candidate edges: half-edge `3t + k` (from corner k of triangle t), each undirected
-        // edge once; the cost threshold is 1.5× the cost at the goal rank, estimated on a sample.
+        // 1. Candidate edges: fan slot `s` of vertex `a = inc.own[s]` is the edge from `a` to the
+        // slot's `next` corner; every undirected edge is taken once (from its smaller end, or for a
+        // boundary edge from the end whose fan has it). The cost threshold is 1.5× the cost at the
+        // goal rank, estimated on a sample of vertices.
         let need = tris.len() - target;
         let edge_goal = need.div_ceil(2);
-        let edge_of = {
-            let (tris_r, inc_r, st_r) = (&tris, &inc, &st);
-            move |t: usize, k: usize| -> Option<[u32; 2]> {
-                let tr = tris_r[t];
-                let (a, b) = (tr[k], tr[(k + 1) % 3]);
-                let (fa, fb) = (st_r.flags(a), st_r.flags(b));
-                if (fa | fb) & LOCKED != 0 {
-                    return None;
+        let edge_ok = {
+            let st_r = &st;
+            move |a: u32, fan: &[[u32; 2]], x: u32| -> bool {
+                let (fa, fx) = (st_r.flags(a), st_r.flags(x));
+                if (fa | fx) & LOCKED != 0 {
+                    return false;
                 }
-                if fa & fb & BOUNDARY != 0 {
-                    if policy == BoundaryPolicy::Locked {
-                        return None;
-                    }
-                    let reverse = inc_r.of(a).iter().any(|&s| next_prev(tris_r[s as usize], a).1 == b);
+                if fa & fx & BOUNDARY != 0 {
                     // An interior edge between two boundary vertices would pinch the mesh.
-                    return (!reverse).then_some([a, b]);
+                    return policy != BoundaryPolicy::Locked && !fan.iter().any(|q| q[1] == x);
                 }
-                (a < b).then_some([a, b])
+                a < x
             }
         };
         let limit_bits = cost_bits(err_limit2);
         let thr_bits = if full_rank {
             limit_bits
         } else {
-            let stride = (tris.len() / 32768).max(1);
-            let st_r = &st;
-            let mut sample: Vec<u32> = (0..tris.len())
+            let stride = (n / 4096).max(1);
+            let (st_r, inc_r) = (&st, &inc);
+            let mut sample: Vec<u32> = (0..n as u32)
                 .into_par_iter()
                 .step_by(stride)
-                .flat_map_iter(|t| (0..3).filter_map(move |k| edge_of(t, k)))
-                .map(|[a, b]| cost_bits(st_r.plan(a, b).1))
+                .flat_map_iter(|a| {
+                    let fan = inc_r.of(a);
+                    fan.iter()
+                        .filter(move |q| edge_ok(a, fan, q[0]))
+                        .map(move |q| cost_bits(st_r.plan(a, q[0]).1))
+                })
                 .collect();
             sample.sort_unstable();
             let est_edges = sample.len() as f64 * stride as f64;
@@ -682,26 +723,30 @@ pub fn decimate(
                 limit_bits
             } else {
                 let r = (edge_goal as f64 / est_edges * sample.len() as f64) as usize;
-                let thr = 1.5 * f32::from_bits(sample[r.min(sample.len() - 1)]) as f64;
+                let thr = thr_factor() * f32::from_bits(sample[r.min(sample.len() - 1)]) as f64;
                 cost_bits(thr).min(limit_bits)
             }
         };
         let t_edges = tm.elapsed().as_secs_f64();
         // 2. Rank in parallel, keeping the edges under the threshold.
-        let mut order: Vec<u64> = {
-            let st_r = &st;
-            (0..tris.len())
-                .into_par_iter()
-                .with_min_len(4096)
-                .flat_map_iter(|t| {
-                    (0..3).filter_map(move |k| {
-                        let [a, b] = edge_of(t, k)?;
-                        let c = cost_bits(st_r.plan(a, b).1);
-                        (c <= thr_bits).then_some((c as u64) << 32 | (3 * t + k) as u64)
-                    })
+        order.clear();
+        {
+            let (st_r, inc_r) = (&st, &inc);
+            order.par_extend((0..n as u32).into_par_iter().with_min_len(1024).flat_map_iter(|a| {
+                let fan = inc_r.of(a);
+                let base = inc_r.off[a as usize] as u64;
+                let live = !fan.is_empty() && st_r.flags(a) & LOCKED == 0;
+                let qa = if live { st_r.quad[a as usize] } else { Quadric::default() };
+                let fan = if live { fan } else { &fan[..0] };
+                fan.iter().enumerate().filter_map(move |(i, q)| {
+                    if !edge_ok(a, fan, q[0]) {
+                        return None;
+                    }
+                    let c = cost_bits(st_r.plan_with(&qa, a, q[0]).1);
+                    (c <= thr_bits).then_some((c as u64) << 32 | (base + i as u64))
                 })
-                .collect()
-        };
+            }));
+        }
         if order.is_empty() {
             if full_rank {
                 break;
@@ -710,16 +755,15 @@ pub fn decimate(
             continue;
         }
         let t_rank = tm.elapsed().as_secs_f64();
-        // 3. Order. While this pass cannot reach the target, visit the candidates block by block
-        // (cost order, to 1/128 relative, within each block): far-apart edges do not interact, so
-        // this differs from the global order only at block seams, and it keeps the memory the
-        // collapses touch in cache. The last passes use the exact global order.
-        let blocked = need > order.len();
+        // 3. Order. With many candidates, visit them block by block (cost order, to 1/128
+        // relative, within each block): far-apart edges do not interact, so this differs from the
+        // global order only at block seams, and it keeps the memory the collapses touch in cache.
+        // Small passes use the exact global order.
+        let blocked = order.len() >= MIN_PARALLEL_CANDIDATES;
         if blocked {
-            let (tris_r, vb) = (&tris, &vblock);
+            let (inc_r, vb) = (&inc, &vblock);
             order.par_iter_mut().with_min_len(4096).for_each(|k| {
-                let eid = (*k & 0xffff_ffff) as usize;
-                let a = tris_r[eid / 3][eid % 3];
+                let a = inc_r.own[(*k & 0xffff_ffff) as usize];
                 let c16 = (*k >> 48) & 0xffff;
                 *k = (vb[a as usize] as u64) << 48 | c16 << 32 | (*k & 0xffff_ffff);
             });
@@ -733,25 +777,30 @@ pub fn decimate(
             let bounds: Vec<usize> = (0..=n_regions)
                 .map(|r| order.partition_point(|&k| ((k >> 48) as usize) < r * per_region))
                 .collect();
-            let (st_r, tris_r, inc_r, order_r, vr) = (&st, &tris, &inc, &order, &vregion);
+            let (st_r, inc_r, order_r, vr) = (&st, &inc, &order, &vregion);
+            // Each region may remove its share of the triangles still to go, in proportion to its
+            // candidates; the seams get the rest. So a pass never overshoots the target.
+            let total = order.len() as u128;
+            let budget = |r: usize| ((need as u128 * (bounds[r + 1] - bounds[r]) as u128) / total) as usize;
             let mut runs: Vec<GreedyOut> = (0..n_regions)
                 .into_par_iter()
                 .map(|r| {
                     let keys = &order_r[bounds[r]..bounds[r + 1]];
-                    greedy(st_r, tris_r, inc_r, keys, true, Some((r as u8, vr.as_slice())), usize::MAX, cos_min)
+                    greedy(st_r, inc_r, keys, true, Some((r as u8, vr.as_slice())), budget(r), cos_min)
                 })
                 .collect();
+            let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
             let mut seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
             seams.par_sort_unstable();
             let ts = std::time::Instant::now();
             let nseams = seams.len();
-            runs.push(greedy(&st, &tris, &inc, &seams, false, None, usize::MAX, cos_min));
+            runs.push(greedy(&st, &inc, &seams, false, None, left, cos_min));
             if std::env::var_os("JAWCAD_TRACE").is_some() {
                 eprintln!("  seams {} in {:.3} s, seam collapses {}", nseams, ts.elapsed().as_secs_f64(), runs.last().map(|r| r.merges.len()).unwrap_or(0));
             }
             runs
         } else {
-            vec![greedy(&st, &tris, &inc, &order, false, None, need, cos_min)]
+            vec![greedy(&st, &inc, &order, false, None, need, cos_min)]
         };
         let mut pass_collapses = 0usize;
         for r in &runs {
@@ -776,14 +825,12 @@ pub fn decimate(
         full_rank = false;
         // 5. Apply the pass: remap corners, drop the collapsed triangles.
         let st_r = &st;
-        tris = tris
-            .par_iter()
-            .with_min_len(8192)
-            .filter_map(|t| {
-                let m = [st_r.remap(t[0]), st_r.remap(t[1]), st_r.remap(t[2])];
-                (m[0] != m[1] && m[1] != m[2] && m[0] != m[2]).then_some(m)
-            })
-            .collect();
+        spare.clear();
+        spare.par_extend(tris.par_iter().with_min_len(8192).filter_map(|t| {
+            let m = [st_r.remap(t[0]), st_r.remap(t[1]), st_r.remap(t[2])];
+            (m[0] != m[1] && m[1] != m[2] && m[0] != m[2]).then_some(m)
+        }));
+        std::mem::swap(&mut tris, &mut spare);
         for r in &runs {
             for &(a, b) in &r.merges {
                 st.remap[a as usize].store(a, Relaxed);
@@ -826,6 +873,8 @@ enum Reject {
     Flip,
     Topology,
     Seam,
+    /// The collapse would remove more triangles than the pass may still remove.
+    Budget,
 }
 
 /// Checks the collapse of `a` into `b` against the current state and, when valid, commits it:
@@ -834,12 +883,12 @@ enum Reject {
 /// removed. With `region`, a collapse touching a vertex outside that region is a `Seam` reject.
 fn try_collapse(
     st: &State,
-    tris: &[[u32; 3]],
     inc: &Incidence,
     a: u32,
     b: u32,
     cos_min: f64,
     region: Option<(u8, &[u8])>,
+    budget: usize,
 ) -> Result<usize, Reject> {
     // Gather both fans in the current state: (next, prev) of each live triangle not on the edge.
     let mut ring = [(0u32, 0u32, 0u8); MAX_FAN];
@@ -847,13 +896,12 @@ fn try_collapse(
     let mut opp = [u32::MAX; 2];
     let mut nopp = 0usize;
     for (v, other) in [(a, b), (b, a)] {
-        for &t in inc.of(v) {
-            let tr = tris[t as usize];
-            let m = [st.remap(tr[0]), st.remap(tr[1]), st.remap(tr[2])];
-            if m[0] == m[1] || m[1] == m[2] || m[0] == m[2] {
+        for &[x, y] in inc.of(v) {
+            let (x, y) = (st.remap(x), st.remap(y));
+            // Triangles collapsed earlier in this pass have two equal corners.
+            if x == y || x == v || y == v {
                 continue;
             }
-            let (x, y) = next_prev(m, v);
             if x == other || y == other {
                 if v == a {
                     if nopp == 2 {
@@ -879,6 +927,9 @@ fn try_collapse(
     }
     if nopp == 0 || (nopp == 2 && opp[0] == opp[1]) {
         return Err(Reject::Topology);
+    }
+    if nopp > budget {
+        return Err(Reject::Budget);
     }
     // Link condition: every common neighbour of a and b is opposite the edge. The ring excludes
     // the edge triangles, so count the distinct vertices in both rings and compare with the number
@@ -973,4 +1024,8 @@ fn try_collapse(
     st.plock[a as usize].store(true, Relaxed);
     st.plock[b as usize].store(true, Relaxed);
     Ok(nopp)
+}
+
+fn thr_factor() -> f64 {
+    std::env::var("JAWCAD_THR").ok().and_then(|s| s.parse().ok()).unwrap_or(1.5)
 }

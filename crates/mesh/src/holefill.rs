@@ -70,7 +70,7 @@ impl Default for HoleFillOptions {
             refinement: Refinement::SurroundingDensity,
             density_factor: std::f64::consts::SQRT_2,
             fairing: Fairing::Biharmonic,
-            max_boundary_vertices: 2000,
+            max_boundary_vertices: 1000,
         }
     }
 }
@@ -185,7 +185,8 @@ pub(crate) fn apply_patches(mesh: &mut TriMesh, patches: Vec<Patch>) {
             c.extend(std::iter::repeat_n(mean, p.new_positions.len()));
         }
         if let Some(q) = &mut quality {
-            let mean = p.boundary.iter().map(|&v| q[v as usize]).sum::<f64>() / p.boundary.len().max(1) as f64;
+            let mean =
+                p.boundary.iter().map(|&v| q[v as usize]).sum::<f64>() / p.boundary.len().max(1) as f64;
             q.extend(std::iter::repeat_n(mean, p.new_positions.len()));
         }
         if let Some(l) = &mut labels {
@@ -361,8 +362,7 @@ pub(crate) fn build_patch<'a>(
         .iter()
         .map(|t| t.map(|v| if (v as usize) < n { around.lp[v as usize] } else { NONE - (v - n as u32) }))
         .collect::<Vec<_>>();
-    let patch_area_mm2 =
-        pm.tris.iter().map(|t| 0.5 * tri_normal(&pm.pos, *t).norm()).sum::<f64>();
+    let patch_area_mm2 = pm.tris.iter().map(|t| 0.5 * tri_normal(&pm.pos, *t).norm()).sum::<f64>();
     let stats = HoleFillStats {
         boundary_vertices: n,
         diameter_mm: loop_diameter(pos, &around.lp),
@@ -385,33 +385,53 @@ fn tri_normal(p: &[Point3], t: [u32; 3]) -> Vector3 {
     (b - a).cross(&(c - a))
 }
 
-/// Dihedral angle (degrees) between two unnormalised normals; 180° when either is degenerate.
+/// Cosine of the angle between two unit (or zero) normals; −1 (180°, the worst) when either is zero.
 #[inline]
-fn angle_between(n1: &Vector3, n2: &Vector3) -> f64 {
-    let l = (n1.norm_squared() * n2.norm_squared()).sqrt();
-    if l > 0.0 && l.is_finite() {
-        (n1.dot(n2) / l).clamp(-1.0, 1.0).acos().to_degrees()
+fn cos_between(n1: &Vector3, n2: &Vector3) -> f64 {
+    if n1.norm_squared() > 0.0 && n2.norm_squared() > 0.0 {
+        n1.dot(n2)
     } else {
-        180.0
+        -1.0
     }
 }
 
-/// Lexicographic weight (largest dihedral angle in degrees, total area) of Liepa's DP.
-#[derive(Clone, Copy, Debug)]
-struct Weight {
-    angle: f64,
-    area: f64,
+/// Unit vector, or zero for a zero (or non-finite) vector.
+#[inline]
+fn unit_or_zero(v: Vector3) -> Vector3 {
+    let l = v.norm();
+    if l > 0.0 && l.is_finite() {
+        v / l
+    } else {
+        Vector3::zeros()
+    }
 }
 
-impl Weight {
-    const INF: Weight = Weight { angle: f64::INFINITY, area: f64::INFINITY };
-    /// Whether `self` is better than `o`; angles within [`tol::ANGLE_EPS_DEG`] tie and area decides.
+/// One entry of Liepa's DP table for the sub-polygon `i..=k`: the lexicographic weight (cosine of
+/// the largest dihedral angle, larger is better; total area) and the unit normal of the triangle
+/// on the diagonal `(i, k)`.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    cos: f64,
+    area: f64,
+    normal: Vector3,
+}
+
+impl Cell {
+    const NONE: Cell =
+        Cell { cos: f64::NEG_INFINITY, area: f64::INFINITY, normal: Vector3::new(0.0, 0.0, 0.0) };
+
     #[inline]
-    fn better(&self, o: &Weight) -> bool {
-        if (self.angle - o.angle).abs() > tol::ANGLE_EPS_DEG {
-            self.angle < o.angle
+    fn valid(&self) -> bool {
+        self.area.is_finite()
+    }
+
+    /// Whether (cos, area) beats `self`; cosines within [`tol::DIHEDRAL_COS_TIE`] tie and area decides.
+    #[inline]
+    fn beaten_by(&self, cos: f64, area: f64) -> bool {
+        if (cos - self.cos).abs() > tol::DIHEDRAL_COS_TIE {
+            cos > self.cos
         } else {
-            self.area < o.area
+            area < self.area
         }
     }
 }
@@ -421,15 +441,20 @@ impl Weight {
 /// against the polygon, or `None` when every triangulation needs a forbidden diagonal.
 fn triangulate(p: &[Point3], opp: &[Point3], forbidden: &HashSet<(u32, u32)>) -> Option<Vec<[u32; 3]>> {
     let n = p.len();
-    // Mesh-side normals of the loop edges (the mesh triangle traverses p[i] -> p[i+1] -> opp[i]).
-    let edge_normal: Vec<Vector3> = (0..n).map(|i| (p[(i + 1) % n] - p[i]).cross(&(opp[i] - p[i]))).collect();
-    let mut w = vec![Weight::INF; n * n];
+    // Unit mesh-side normals of the loop edges (the mesh triangle traverses p[i] -> p[i+1] -> opp[i]).
+    let edge_normal: Vec<Vector3> =
+        (0..n).map(|i| unit_or_zero((p[(i + 1) % n] - p[i]).cross(&(opp[i] - p[i])))).collect();
+    // Row-major table `row[i * n + k]` and its transpose `col[k * n + i]`, so that the inner loop over
+    // `m` reads both halves contiguously.
+    let mut row = vec![Cell::NONE; n * n];
+    let mut col = vec![Cell::NONE; n * n];
     let mut lam = vec![NONE; n * n];
     for i in 0..n - 1 {
-        w[i * n + i + 1] = Weight { angle: 0.0, area: 0.0 };
+        // A polygon edge: no triangle, no angle; its "normal" is the mesh triangle's.
+        let c = Cell { cos: 1.0, area: 0.0, normal: edge_normal[i] };
+        row[i * n + i + 1] = c;
+        col[(i + 1) * n + i] = c;
     }
-    // Normal of patch triangle (i, m, k) in the orientation used, [p_i, p_k, p_m].
-    let pn = |i: usize, m: usize, k: usize| (p[k] - p[i]).cross(&(p[m] - p[i]));
     for len in 2..n {
         for i in 0..n - len {
             let k = i + len;
@@ -437,39 +462,38 @@ fn triangulate(p: &[Point3], opp: &[Point3], forbidden: &HashSet<(u32, u32)>) ->
             if !top && forbidden.contains(&(i as u32, k as u32)) {
                 continue;
             }
-            let mut best = Weight::INF;
+            let (pi, pk) = (p[i], p[k]);
+            let dik = pk - pi;
+            let mut best = Cell::NONE;
             let mut best_m = NONE;
+            let left = &row[i * n..i * n + k];
+            let right = &col[k * n..k * n + k];
             for m in i + 1..k {
-                let (wl, wr) = (w[i * n + m], w[m * n + k]);
-                if !wl.angle.is_finite() || !wr.angle.is_finite() {
+                let (cl, cr) = (&left[m], &right[m]);
+                if !cl.valid() || !cr.valid() {
                     continue;
                 }
-                let nt = pn(i, m, k);
-                // Neighbour across (i, m): the mesh triangle when m = i + 1, else the sub-solution's.
-                let nl = if m == i + 1 {
-                    edge_normal[i]
-                } else {
-                    let mm = lam[i * n + m] as usize;
-                    pn(i, mm, m)
-                };
-                let nr = if k == m + 1 {
-                    edge_normal[m]
-                } else {
-                    let mm = lam[m * n + k] as usize;
-                    pn(m, mm, k)
-                };
-                // The patch triangle and its neighbours face the same side: the angle between normals.
-                let mut a = angle_between(&nt, &nl).max(angle_between(&nt, &nr));
-                if top {
-                    a = a.max(angle_between(&nt, &edge_normal[n - 1]));
+                // Patch triangle [p_i, p_k, p_m] (oriented against the polygon).
+                let nt = dik.cross(&(p[m] - pi));
+                let twice_area = nt.norm();
+                let area = cl.area + cr.area + 0.5 * twice_area;
+                if cl.cos.min(cr.cos) < best.cos - tol::DIHEDRAL_COS_TIE {
+                    continue; // its largest angle is already worse than the best's
                 }
-                let cand = Weight { angle: a.max(wl.angle).max(wr.angle), area: wl.area + wr.area + 0.5 * nt.norm() };
-                if cand.better(&best) {
-                    best = cand;
+                let ntu = if twice_area > 0.0 { nt / twice_area } else { Vector3::zeros() };
+                // Neighbours across (i, m) and (m, k): the mesh triangle or the sub-solution's.
+                let mut c = cos_between(&ntu, &cl.normal).min(cos_between(&ntu, &cr.normal));
+                if top {
+                    c = c.min(cos_between(&ntu, &edge_normal[n - 1]));
+                }
+                let c = c.min(cl.cos).min(cr.cos);
+                if best.beaten_by(c, area) {
+                    best = Cell { cos: c, area, normal: ntu };
                     best_m = m as u32;
                 }
             }
-            w[i * n + k] = best;
+            row[i * n + k] = best;
+            col[k * n + i] = best;
             lam[i * n + k] = best_m;
         }
     }
@@ -503,7 +527,8 @@ struct PatchMesh {
 
 impl PatchMesh {
     fn new(pos: Vec<Point3>, tris: Vec<[u32; 3]>, forbidden: HashSet<(u32, u32)>) -> Self {
-        let mut pm = PatchMesh { n_boundary: pos.len(), pos, tris: Vec::new(), he: HashMap::new(), forbidden };
+        let mut pm =
+            PatchMesh { n_boundary: pos.len(), pos, tris: Vec::new(), he: HashMap::new(), forbidden };
         for t in tris {
             pm.push(t);
         }
@@ -580,7 +605,9 @@ impl PatchMesh {
             for t in 0..nt {
                 let tri = self.tris[t];
                 let pc = Point3::from(
-                    (self.pos[tri[0] as usize].coords + self.pos[tri[1] as usize].coords + self.pos[tri[2] as usize].coords)
+                    (self.pos[tri[0] as usize].coords
+                        + self.pos[tri[1] as usize].coords
+                        + self.pos[tri[2] as usize].coords)
                         / 3.0,
                 );
                 let sc = (sigma[tri[0] as usize] + sigma[tri[1] as usize] + sigma[tri[2] as usize]) / 3.0;
@@ -626,7 +653,8 @@ impl PatchMesh {
         }
     }
 
-    /// Fairs the new vertices (local index >= n_boundary) with the uniform Laplacian or bi-Laplacian.
+    /// Fairs the new vertices (local index >= n_boundary) with the scale-dependent umbrella
+    /// Laplacian or bi-Laplacian (see the module documentation).
     fn fair(&mut self, around: &Around, mesh_pos: &[Point3], fairing: Fairing) {
         let nb = self.n_boundary;
         let np = self.pos.len();
@@ -653,68 +681,90 @@ impl PatchMesh {
                 adj[i].push(e);
             }
         }
-        for a in &mut adj {
+        // Flat CSR rows (patch vertices only) with weights 1 / length.
+        let mut start = Vec::with_capacity(np + 1);
+        let mut cols: Vec<u32> = Vec::new();
+        let mut wts: Vec<f64> = Vec::new();
+        let mut wsum = vec![0.0; np];
+        start.push(0);
+        for (v, a) in adj.iter_mut().enumerate() {
             a.sort_unstable();
             a.dedup();
+            for &j in a.iter() {
+                let l = (ext_pos[j as usize] - ext_pos[v]).norm();
+                let w = if l > 0.0 { 1.0 / l } else { 1.0 };
+                cols.push(j);
+                wts.push(w);
+                wsum[v] += w;
+            }
+            start.push(cols.len());
         }
+        drop(adj);
         let ne = ext_pos.len();
         let n_unknown = np - nb;
-        let wts: Vec<Vec<f64>> = adj
-            .iter()
-            .enumerate()
-            .map(|(v, a)| {
-                a.iter()
-                    .map(|&j| {
-                        let l = (ext_pos[j as usize] - ext_pos[v]).norm();
-                        if l > 0.0 { 1.0 / l } else { 1.0 }
-                    })
-                    .collect()
-            })
-            .collect();
-        let wsum: Vec<f64> = wts.iter().map(|w| w.iter().sum::<f64>()).collect();
-        let order = if fairing == Fairing::Biharmonic { 2 } else { 1 };
-        // y = (K x)_I or (K D⁻¹ K x)_I, x given on the extended set, with K = D − W the weighted graph
-        // Laplacian of the union graph (patch rows and boundary rows; outer-ring rows are never
-        // needed) and D its weight sums: D⁻¹K is the scale-dependent umbrella operator, and K D⁻¹ K
-        // the symmetric (SPD on the unknowns) form of its square.
-        let apply = |x: &[f64], tmp: &mut Vec<f64>, y: &mut [f64]| {
-            let lap = |x: &[f64], v: usize| -> f64 {
-                wsum[v] * x[v] - adj[v].iter().zip(&wts[v]).map(|(&j, &w)| w * x[j as usize]).sum::<f64>()
+        // The membrane solution is a cheap, smooth starting point for the thin plate, whose operator
+        // is far worse conditioned; both use the weights measured before fairing.
+        let passes: &[bool] = if fairing == Fairing::Biharmonic { &[false, true] } else { &[false] };
+        for &biharmonic in passes {
+            // (K x)_v for patch vertex v, three coordinates at once.
+            let lap = |x: &[Vector3], v: usize| -> Vector3 {
+                let mut acc = x[v] * wsum[v];
+                for k in start[v]..start[v + 1] {
+                    acc -= x[cols[k] as usize] * wts[k];
+                }
+                acc
             };
-            if order == 1 {
-                for (k, yk) in y.iter_mut().enumerate() {
-                    *yk = lap(x, nb + k);
+            // y = (K x)_I or (K D⁻¹ K x)_I, x given on the extended set, with K = D − W the weighted graph
+            // Laplacian of the union graph (patch rows and boundary rows; outer-ring rows are never
+            // needed) and D its weight sums: D⁻¹K is the scale-dependent umbrella operator, and K D⁻¹ K
+            // the symmetric (positive definite on the unknowns) form of its square.
+            let apply = |x: &[Vector3], tmp: &mut [Vector3], y: &mut [Vector3]| {
+                if biharmonic {
+                    for v in 0..np {
+                        tmp[v] = lap(x, v) / wsum[v].max(f64::MIN_POSITIVE);
+                    }
+                    for (k, yk) in y.iter_mut().enumerate() {
+                        *yk = lap(tmp, nb + k);
+                    }
+                } else {
+                    for (k, yk) in y.iter_mut().enumerate() {
+                        *yk = lap(x, nb + k);
+                    }
                 }
-            } else {
-                tmp.clear();
-                tmp.resize(ne, 0.0);
-                for v in 0..np {
-                    tmp[v] = lap(x, v) / wsum[v].max(f64::MIN_POSITIVE);
-                }
-                for (k, yk) in y.iter_mut().enumerate() {
-                    *yk = lap(tmp, nb + k);
-                }
-            }
-        };
-        let mut tmp = Vec::new();
-        for dim in 0..3 {
-            // Right-hand side b = -(K^order x_fixed)_I.
-            let mut xf: Vec<f64> = ext_pos.iter().map(|p| p[dim]).collect();
-            let x0: Vec<f64> = xf[nb..np].to_vec();
-            for v in xf.iter_mut().take(np).skip(nb) {
-                *v = 0.0;
-            }
-            let mut b = vec![0.0; n_unknown];
+            };
+            // Jacobi preconditioner: the operator's diagonal.
+            let diag: Vec<f64> = (nb..np)
+                .map(|v| {
+                    if biharmonic {
+                        let mut d = wsum[v];
+                        for k in start[v]..start[v + 1] {
+                            let j = cols[k] as usize;
+                            if j < np {
+                                d += wts[k] * wts[k] / wsum[j].max(f64::MIN_POSITIVE);
+                            }
+                        }
+                        d
+                    } else {
+                        wsum[v]
+                    }
+                })
+                .collect();
+            let mut tmp = vec![Vector3::zeros(); ne];
+            // Right-hand side b = −(op x_fixed)_I, x_fixed = positions with the unknowns zeroed.
+            let mut xf: Vec<Vector3> = ext_pos.iter().map(|p| p.coords).collect();
+            xf[nb..np].iter_mut().for_each(|v| *v = Vector3::zeros());
+            let mut b = vec![Vector3::zeros(); n_unknown];
             apply(&xf, &mut tmp, &mut b);
             b.iter_mut().for_each(|v| *v = -*v);
-            let mut xv = vec![0.0; ne];
-            let mut op = |y_in: &[f64], out: &mut [f64]| {
+            let mut xv = vec![Vector3::zeros(); ne];
+            let mut op = |y_in: &[Vector3], out: &mut [Vector3]| {
                 xv[nb..np].copy_from_slice(y_in);
                 apply(&xv, &mut tmp, out);
             };
-            let sol = conjugate_gradient(&mut op, &b, x0, tol::SOLVER_REL_TOL, 20 * n_unknown + 200);
+            let x0: Vec<Vector3> = self.pos[nb..np].iter().map(|p| p.coords).collect();
+            let sol = conjugate_gradient3(&mut op, &diag, &b, x0, tol::SOLVER_REL_TOL, 10 * n_unknown + 100);
             for (k, s) in sol.into_iter().enumerate() {
-                self.pos[nb + k][dim] = s;
+                self.pos[nb + k] = Point3::from(s);
             }
         }
     }
@@ -726,42 +776,60 @@ fn third(t: [u32; 3], a: u32, b: u32) -> u32 {
     t.into_iter().find(|&v| v != a && v != b).unwrap_or(a)
 }
 
-/// Conjugate gradients for a symmetric positive definite operator, from `x`, until
-/// `|r| <= rel_tol |b|` or `max_iter` iterations.
-fn conjugate_gradient(
-    op: &mut dyn FnMut(&[f64], &mut [f64]),
-    b: &[f64],
-    mut x: Vec<f64>,
+/// Jacobi-preconditioned conjugate gradients for a symmetric positive definite operator applied to
+/// three right-hand sides at once (one per coordinate, each with its own step lengths), from `x`,
+/// until every `|r_c| <= rel_tol |b_c|` or `max_iter` iterations.
+fn conjugate_gradient3(
+    op: &mut dyn FnMut(&[Vector3], &mut [Vector3]),
+    diag: &[f64],
+    b: &[Vector3],
+    mut x: Vec<Vector3>,
     rel_tol: f64,
     max_iter: usize,
-) -> Vec<f64> {
+) -> Vec<Vector3> {
     let n = b.len();
-    let mut ax = vec![0.0; n];
+    let dot = |a: &[Vector3], b: &[Vector3]| -> Vector3 {
+        a.iter().zip(b).fold(Vector3::zeros(), |acc, (u, v)| acc + u.component_mul(v))
+    };
+    let precond = |r: &[Vector3], z: &mut [Vector3]| {
+        for i in 0..r.len() {
+            z[i] = r[i] / diag[i].max(f64::MIN_POSITIVE);
+        }
+    };
+    let mut ax = vec![Vector3::zeros(); n];
     op(&x, &mut ax);
-    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
-    let mut p = r.clone();
-    let mut rr: f64 = r.iter().map(|v| v * v).sum();
-    let bnorm = b.iter().map(|v| v * v).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
-    let mut ap = vec![0.0; n];
+    let mut r: Vec<Vector3> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+    let mut z = vec![Vector3::zeros(); n];
+    precond(&r, &mut z);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    let bnorm = dot(b, b).map(|v| v.sqrt().max(f64::MIN_POSITIVE));
+    let mut ap = vec![Vector3::zeros(); n];
     for _ in 0..max_iter {
-        if rr.sqrt() <= rel_tol * bnorm {
+        let rn = dot(&r, &r).map(f64::sqrt);
+        if (0..3).all(|c| rn[c] <= rel_tol * bnorm[c]) {
             break;
         }
         op(&p, &mut ap);
-        let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
-        if pap <= 0.0 || !pap.is_finite() {
-            break;
-        }
-        let alpha = rr / pap;
+        let pap = dot(&p, &ap);
+        // A coordinate that has converged (or broken down) keeps its solution: zero step.
+        let alpha = Vector3::from_fn(|c, _| {
+            if pap[c] > 0.0 && pap[c].is_finite() && rn[c] > rel_tol * bnorm[c] {
+                rz[c] / pap[c]
+            } else {
+                0.0
+            }
+        });
         for i in 0..n {
-            x[i] += alpha * p[i];
-            r[i] -= alpha * ap[i];
+            x[i] += p[i].component_mul(&alpha);
+            r[i] -= ap[i].component_mul(&alpha);
         }
-        let rr_new: f64 = r.iter().map(|v| v * v).sum();
-        let beta = rr_new / rr;
-        rr = rr_new;
+        precond(&r, &mut z);
+        let rz_new = dot(&r, &z);
+        let beta = Vector3::from_fn(|c, _| if rz[c] > 0.0 { rz_new[c] / rz[c] } else { 0.0 });
+        rz = rz_new;
         for i in 0..n {
-            p[i] = r[i] + beta * p[i];
+            p[i] = z[i] + p[i].component_mul(&beta);
         }
     }
     x

@@ -214,8 +214,11 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
             return Err(MeshError::Unsupported(format!("{name} must be finite and not negative, got {v}")));
         }
     }
-    let mut rep =
-        RepairReport { input_vertices: mesh.n_vertices(), input_triangles: mesh.n_triangles(), ..Default::default() };
+    let mut rep = RepairReport {
+        input_vertices: mesh.n_vertices(),
+        input_triangles: mesh.n_triangles(),
+        ..Default::default()
+    };
     let mut m = mesh.clone();
     let before = m.n_vertices();
     m.remove_unreferenced_vertices();
@@ -236,7 +239,8 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
     }
 
     // 2. Repeated indices and duplicates.
-    let keep: Vec<bool> = m.triangles().iter().map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect();
+    let keep: Vec<bool> =
+        m.triangles().iter().map(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect();
     rep.index_degenerate_removed = keep.iter().filter(|&&k| !k).count();
     m.retain_triangles(&keep);
     let dup = duplicate_triangle_flags(&m);
@@ -268,7 +272,8 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
         let drop: Vec<bool> = (0..comps.len())
             .map(|c| {
                 Some(c) != largest
-                    && (comps.triangle_counts[c] < opts.min_component_triangles || area[c] < opts.min_component_area_mm2)
+                    && (comps.triangle_counts[c] < opts.min_component_triangles
+                        || area[c] < opts.min_component_area_mm2)
             })
             .collect();
         rep.components_removed = drop.iter().filter(|&&d| d).count();
@@ -294,22 +299,24 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
 
 /// Representative (lowest index) of each vertex among those with exactly equal coordinates.
 fn weld_exact(p: &[Point3]) -> Vec<u32> {
-    let key = |i: u32| {
-        let q = p[i as usize];
-        // Adding 0.0 turns -0.0 into +0.0, so the two compare equal by bits.
-        [(q.x + 0.0).to_bits(), (q.y + 0.0).to_bits(), (q.z + 0.0).to_bits()]
-    };
-    let mut order: Vec<u32> = (0..p.len() as u32).collect();
-    order.sort_unstable_by_key(|&i| (key(i), i));
+    use rayon::prelude::*;
+    // Adding 0.0 turns -0.0 into +0.0, so the two compare equal by bits. Keys are unique with the
+    // index, so the parallel sort's result does not depend on the thread count.
+    let mut order: Vec<([u64; 3], u32)> = p
+        .iter()
+        .enumerate()
+        .map(|(i, q)| ([(q.x + 0.0).to_bits(), (q.y + 0.0).to_bits(), (q.z + 0.0).to_bits()], i as u32))
+        .collect();
+    order.par_sort_unstable();
     let mut map: Vec<u32> = (0..p.len() as u32).collect();
     let mut s = 0;
     while s < order.len() {
         let mut e = s + 1;
-        while e < order.len() && key(order[e]) == key(order[s]) {
+        while e < order.len() && order[e].0 == order[s].0 {
             e += 1;
         }
-        for &i in &order[s..e] {
-            map[i as usize] = order[s];
+        for &(_, i) in &order[s..e] {
+            map[i as usize] = order[s].1;
         }
         s = e;
     }
@@ -560,8 +567,7 @@ fn fill_holes(m: &mut TriMesh, opts: &RepairOptions, rep: &mut RepairReport) {
             continue;
         }
         if diameter_mm > opts.max_hole_diameter_mm {
-            rep.holes_left_open
-                .push(open(format!("larger than the {} mm limit", opts.max_hole_diameter_mm)));
+            rep.holes_left_open.push(open(format!("larger than the {} mm limit", opts.max_hole_diameter_mm)));
             continue;
         }
         if l.iter().any(|&v| on_loops[v as usize] > 1) {

@@ -21,7 +21,10 @@ fn cube_is_a_valid_genus_zero_solid_with_exact_figures() {
     assert_eq!(r.genus, Some(0));
     assert_eq!(r.euler_characteristic, 2);
     assert_eq!(r.components, 1);
-    assert_eq!((r.boundary_edges, r.boundary_loops, r.non_manifold_edges, r.non_manifold_vertices), (0, 0, 0, 0));
+    assert_eq!(
+        (r.boundary_edges, r.boundary_loops, r.non_manifold_edges, r.non_manifold_vertices),
+        (0, 0, 0, 0)
+    );
     assert_eq!((r.degenerate_triangles, r.duplicate_triangles), (0, 0));
     // Volume a³ and area 6a², exact in binary floating point for a = 2.
     assert_eq!(r.signed_volume_mm3, 8.0);
@@ -109,8 +112,14 @@ fn two_tetrahedra_touching_at_a_vertex_make_one_non_manifold_vertex() {
         Point3::new(0.0, 0.0, -1.0),
     ];
     let t = vec![
-        [0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3], // first, outward
-        [0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5], // point reflection of the first, re-oriented
+        [0, 2, 1],
+        [0, 1, 3],
+        [0, 3, 2],
+        [1, 2, 3], // first, outward
+        [0, 4, 5],
+        [0, 6, 4],
+        [0, 5, 6],
+        [4, 6, 5], // point reflection of the first, re-oriented
     ];
     let r = run(&TriMesh::new(p, t).unwrap());
     assert_eq!(r.components, 2);

@@ -6,7 +6,7 @@ use jawcad_mesh::bvh::Bvh;
 use jawcad_mesh::distance::{mesh_distance, Directions, DistanceOptions, Sampling, SignMode};
 use jawcad_mesh::query::closest_point_triangle;
 use jawcad_mesh::selfintersect::{self_intersections, SelfIntersectOptions};
-use jawcad_mesh::winding::{signed_distance, WindingNumber};
+use jawcad_mesh::winding::{signed_distance, WindingNumber, WindingOptions};
 use jawcad_mesh::TriMesh;
 use std::collections::HashMap;
 
@@ -183,7 +183,9 @@ fn closest_point_on_icosphere_matches_sphere_within_chord_error() {
         assert!((h.distance() - analytic).abs() <= s + 1e-9, "rho {rho}: {} vs {analytic}", h.distance());
         // The reported point lies on the reported triangle, at the reported barycentric coordinates.
         let [a, b, cc] = m.triangle(h.triangle as usize);
-        let q = Point3::from(a.coords * h.barycentric[0] + b.coords * h.barycentric[1] + cc.coords * h.barycentric[2]);
+        let q = Point3::from(
+            a.coords * h.barycentric[0] + b.coords * h.barycentric[1] + cc.coords * h.barycentric[2],
+        );
         assert!((q - h.point).norm() < 1e-12);
         assert!(((h.point - p).norm_squared() - h.distance_squared).abs() < 1e-9);
     }
@@ -223,8 +225,10 @@ fn closest_points_is_identical_across_thread_counts() {
     let bvh = Bvh::build(&m);
     let mut rng = Rng(9);
     let ps: Vec<Point3> = (0..5000).map(|_| Point3::from(rng.unit() * (4.0 + rng.next() * 2.0))).collect();
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| bvh.closest_points(&ps));
-    let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| bvh.closest_points(&ps));
+    let one =
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| bvh.closest_points(&ps));
+    let three =
+        rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| bvh.closest_points(&ps));
     assert_eq!(one, three);
 }
 
@@ -326,20 +330,18 @@ fn winding_number_of_closed_sphere_is_one_inside_zero_outside() {
         let we = wn.winding_number_exact(&p);
         assert!((we - expected).abs() < 1e-9, "exact sum {we}");
     }
-    for beta in [2.0, 3.0, 4.0, 6.0] {
-        let wb = jawcad_mesh::winding::WindingNumber::with_options(&m, &jawcad_mesh::winding::WindingOptions { beta });
-        let mut rng = Rng(5);
-        let mut worst = 0.0f64;
-        for _ in 0..1000 {
-            let rho = rng.next() * 30.0;
-            if (rho - 10.0).abs() < 0.2 { continue; }
-            let p = Point3::new(-4.0, 0.0, 2.0) + rng.unit() * rho;
+    // Larger β converges on the exact sum (the expansion's error falls like β⁻⁴ here).
+    let wb = WindingNumber::with_options(&m, &WindingOptions { beta: 4.0 });
+    let mut rng = Rng(5);
+    for _ in 0..300 {
+        let rho = rng.next() * 30.0;
+        let p = Point3::new(-4.0, 0.0, 2.0) + rng.unit() * rho;
+        if (rho - 10.0).abs() > 0.2 {
             let expected = if rho < 10.0 { 1.0 } else { 0.0 };
-            worst = worst.max((wb.winding_number(&p) - expected).abs());
+            assert!((wb.winding_number(&p) - expected).abs() < 5e-4);
         }
-        println!("beta {beta}: worst {worst}");
     }
-    // Hierarchical (order-2, β = 2) error bound.
+    // Hierarchical (three-term expansion, β = 2) error bound.
     assert!(worst < 5e-3, "worst winding-number error {worst}");
 }
 
@@ -426,7 +428,8 @@ fn mesh_distance_rejects_empty_meshes_and_bad_spacing() {
     let a = icosphere(1.0, Point3::origin(), 0);
     let e = mesh_distance(&a, &TriMesh::default(), &DistanceOptions::default()).unwrap_err();
     assert!(e.to_string().contains("mesh B has no triangles"), "{e}");
-    let opts = DistanceOptions { sampling: Sampling::VerticesAndFaces { spacing_mm: 0.0 }, ..Default::default() };
+    let opts =
+        DistanceOptions { sampling: Sampling::VerticesAndFaces { spacing_mm: 0.0 }, ..Default::default() };
     assert!(mesh_distance(&a, &a, &opts).is_err());
 }
 

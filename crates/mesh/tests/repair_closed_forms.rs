@@ -181,7 +181,8 @@ fn sphere_cap_hole_is_filled_above_its_diameter_and_left_below() {
     let apex = out.positions()[m.n_vertices()..].iter().map(|p| p.z).fold(f64::MIN, f64::max);
     assert!((apex - R).abs() < 0.1, "apex {apex}");
     // Every new vertex lies within 0.1 mm of the sphere (measured 0.077 mm).
-    let dev = out.positions()[m.n_vertices()..].iter().map(|p| (p.coords.norm() - R).abs()).fold(0.0, f64::max);
+    let dev =
+        out.positions()[m.n_vertices()..].iter().map(|p| (p.coords.norm() - R).abs()).fold(0.0, f64::max);
     assert!(dev < 0.1, "radial deviation {dev}");
     // Refined to the surrounding density: the sphere's edges near the ring are 0.545 mm (along the
     // ring) and 2R sin(π/64) = 0.98 mm (across); the patch's longest edge stays within Liepa's √2 of
@@ -259,7 +260,10 @@ fn fill_hole_accepts_either_direction_and_rejects_non_boundaries() {
         .collect();
     assert_eq!(ring.len(), N_LON as usize);
     assert!(matches!(fill_hole(&mut c, &ring, &HoleFillOptions::default()), Err(MeshError::Unsupported(_))));
-    assert!(matches!(fill_hole(&mut c, &lp[..2], &HoleFillOptions::default()), Err(MeshError::Unsupported(_))));
+    assert!(matches!(
+        fill_hole(&mut c, &lp[..2], &HoleFillOptions::default()),
+        Err(MeshError::Unsupported(_))
+    ));
     assert!(matches!(fill_hole(&mut c, &[0, 1, u32::MAX], &HoleFillOptions::default()), Err(_)));
     assert_eq!(c, m);
 }

@@ -33,12 +33,19 @@ fn torus(n: usize, r_major: f64, r_minor: f64) -> TriMesh {
 }
 
 fn main() {
-    let path = std::env::args().nth(1).map(PathBuf::from).unwrap_or_else(|| "/tmp/jawcad_stl_speed.stl".into());
+    let path =
+        std::env::args().nth(1).map(PathBuf::from).unwrap_or_else(|| "/tmp/jawcad_stl_speed.stl".into());
     if !path.exists() {
         let m = torus(1140, 40.0, 15.0);
         let t0 = Instant::now();
-        write_mesh(&path, &m, &WriteOptions { format: Some(MeshFormat::StlBinary), header: None }).expect("write");
-        println!("wrote {} ({} triangles) in {:.3} s", path.display(), m.n_triangles(), t0.elapsed().as_secs_f64());
+        write_mesh(&path, &m, &WriteOptions { format: Some(MeshFormat::StlBinary), header: None })
+            .expect("write");
+        println!(
+            "wrote {} ({} triangles) in {:.3} s",
+            path.display(),
+            m.n_triangles(),
+            t0.elapsed().as_secs_f64()
+        );
     }
     let mut best = f64::INFINITY;
     for run in 0..5 {

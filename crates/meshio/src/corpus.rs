@@ -145,7 +145,8 @@ pub fn bad_input_cases() -> Vec<BadInputCase> {
         format!("{TETRA_OBJ_HEAD}f 1 2\n").into_bytes(),
         Expected::Error(&["line 4", "2 corners"]),
     );
-    let ply_head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+    let ply_head =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
 element face 1\nproperty list uchar int vertex_indices\nend_header\n";
     add(
         "index_out_of_range.ply",
@@ -159,9 +160,10 @@ element face 1\nproperty list uchar int vertex_indices\nend_header\n";
         format!("{ply_head}0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n").into_bytes(),
         Expected::Error(&["line 11", "vertex 1 has a non-finite coordinate"]),
     );
-    let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+    let mut b =
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
 property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
-        .to_vec();
+            .to_vec();
     for x in [0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] {
         b.extend_from_slice(&x.to_le_bytes());
     }

@@ -80,7 +80,8 @@ impl MeshIoError {
     /// A [`MeshIoError::Format`] error. The problem text is made one line (newlines replaced).
     pub fn format(file: &str, place: Place, problem: impl Into<String>) -> Self {
         let problem: String = problem.into();
-        let problem = if problem.contains(['\n', '\r']) { problem.replace(['\n', '\r'], " ") } else { problem };
+        let problem =
+            if problem.contains(['\n', '\r']) { problem.replace(['\n', '\r'], " ") } else { problem };
         MeshIoError::Format { file: file.to_string(), place, problem }
     }
 

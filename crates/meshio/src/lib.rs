@@ -107,7 +107,11 @@ pub fn read_mesh(path: &Path) -> Result<TriMesh, MeshIoError> {
 /// Reads a mesh from bytes. `name` is the file name used in errors and, when `format_hint` is
 /// `None`, to choose the format by extension. Any STL hint sniffs binary versus ASCII; any PLY hint
 /// follows the file's own header.
-pub fn read_mesh_bytes(bytes: &[u8], name: &str, format_hint: Option<MeshFormat>) -> Result<TriMesh, MeshIoError> {
+pub fn read_mesh_bytes(
+    bytes: &[u8],
+    name: &str,
+    format_hint: Option<MeshFormat>,
+) -> Result<TriMesh, MeshIoError> {
     let format = match format_hint.or_else(|| MeshFormat::from_path(Path::new(name))) {
         Some(f) => f,
         None => {
@@ -128,20 +132,27 @@ pub fn read_mesh_bytes(bytes: &[u8], name: &str, format_hint: Option<MeshFormat>
 /// Writes a mesh atomically (temporary file, then rename) with [`jawcad_core::write_atomic`].
 pub fn write_mesh(path: &Path, mesh: &TriMesh, opts: &WriteOptions) -> Result<(), MeshIoError> {
     let name = path.display().to_string();
-    let format = opts.format.or_else(|| MeshFormat::from_path(path)).ok_or_else(|| MeshIoError::Unsupported {
-        file: name.clone(),
-        problem: "unknown mesh format: expected extension .stl, .obj, .ply or .3mf".into(),
-    })?;
+    let format =
+        opts.format.or_else(|| MeshFormat::from_path(path)).ok_or_else(|| MeshIoError::Unsupported {
+            file: name.clone(),
+            problem: "unknown mesh format: expected extension .stl, .obj, .ply or .3mf".into(),
+        })?;
     let header = opts.header.as_deref();
     jawcad_core::write_atomic(path, |w| write_format(w, mesh, format, header)).map_err(|e| match e {
-        jawcad_core::AtomicWriteError::Io { source, .. } | jawcad_core::AtomicWriteError::Write { source, .. } => {
+        jawcad_core::AtomicWriteError::Io { source, .. }
+        | jawcad_core::AtomicWriteError::Write { source, .. } => {
             MeshIoError::Io { file: name.clone(), source }
         }
         other => MeshIoError::Io { file: name.clone(), source: std::io::Error::other(other.to_string()) },
     })
 }
 
-fn write_format(w: &mut dyn Write, mesh: &TriMesh, format: MeshFormat, header: Option<&str>) -> std::io::Result<()> {
+fn write_format(
+    w: &mut dyn Write,
+    mesh: &TriMesh,
+    format: MeshFormat,
+    header: Option<&str>,
+) -> std::io::Result<()> {
     match format {
         MeshFormat::StlBinary => write_stl_binary(w, mesh, header),
         MeshFormat::StlAscii => write_stl_ascii(w, mesh, header),
@@ -158,5 +169,6 @@ pub fn write_mesh_to(
     format: MeshFormat,
     header: Option<&str>,
 ) -> Result<(), MeshIoError> {
-    write_format(w, mesh, format, header).map_err(|source| MeshIoError::Io { file: "<output>".into(), source })
+    write_format(w, mesh, format, header)
+        .map_err(|source| MeshIoError::Io { file: "<output>".into(), source })
 }

@@ -51,7 +51,10 @@ pub fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
                         err(lineno, format!("vertex value {} is not a number", snippet(s.as_bytes())))
                     })?;
                     if !v.is_finite() {
-                        return Err(err(lineno, format!("vertex value {} is not finite", snippet(s.as_bytes()))));
+                        return Err(err(
+                            lineno,
+                            format!("vertex value {} is not finite", snippet(s.as_bytes())),
+                        ));
                     }
                     c[k] = v;
                 }
@@ -123,15 +126,19 @@ pub fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
         }
     }
     let nt = triangles.len();
-    let mut mesh = TriMesh::new(positions, triangles)
-        .map_err(|e| MeshIoError::Mesh { file: name.to_string(), place: Place::File, source: e })?;
+    let mut mesh = TriMesh::new(positions, triangles).map_err(|e| MeshIoError::Mesh {
+        file: name.to_string(),
+        place: Place::File,
+        source: e,
+    })?;
     let mesh_err = |e| MeshIoError::Mesh { file: name.to_string(), place: Place::File, source: e };
     if all_colored && !colors.is_empty() {
         mesh.set_vertex_colors(Some(colors)).map_err(mesh_err)?;
     }
     if any_group {
         debug_assert_eq!(labels.len(), nt);
-        mesh.set_face_labels(Some(FaceLabels { names: label_names, per_triangle: labels })).map_err(mesh_err)?;
+        mesh.set_face_labels(Some(FaceLabels { names: label_names, per_triangle: labels }))
+            .map_err(mesh_err)?;
     }
     Ok(mesh)
 }

@@ -123,8 +123,9 @@ pub fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
                 let (Some(en), Some(cnt)) = (words.get(1), words.get(2)) else {
                     return Err(ferr(place, "element line needs a name and a count".into()));
                 };
-                let count: u64 =
-                    cnt.parse().map_err(|_| ferr(place.clone(), format!("element count {cnt:?} is not a number")))?;
+                let count: u64 = cnt
+                    .parse()
+                    .map_err(|_| ferr(place.clone(), format!("element count {cnt:?} is not a number")))?;
                 elements.push(Element { name: en.to_string(), count, props: Vec::new() });
             }
             Some("property") => {
@@ -136,7 +137,9 @@ pub fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
                     let (Some(ct), Some(it), Some(pn)) = (words.get(2), words.get(3), words.get(4)) else {
                         return Err(bad());
                     };
-                    let (Some(ct), Some(it)) = (Scalar::parse(ct), Scalar::parse(it)) else { return Err(bad()) };
+                    let (Some(ct), Some(it)) = (Scalar::parse(ct), Scalar::parse(it)) else {
+                        return Err(bad());
+                    };
                     if ct.is_float() {
                         return Err(ferr(place, "list count type must be an integer type".into()));
                     }
@@ -250,12 +253,17 @@ pub fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
                 }
                 let [x, y, z] = roles.xyz.map(|r| r.map_or(0.0, |k| vals[k]));
                 if !(x.is_finite() && y.is_finite() && z.is_finite()) {
-                    return Err(ferr(place, format!("vertex {vi} has a non-finite coordinate ({x}, {y}, {z})")));
+                    return Err(ferr(
+                        place,
+                        format!("vertex {vi} has a non-finite coordinate ({x}, {y}, {z})"),
+                    ));
                 }
                 positions.push(Point3::new(x, y, z));
                 if let Some(c) = &mut colors {
                     let ch = |i: usize, default: u8| match roles.rgba[i] {
-                        Some(k) if el.props[k].ty.is_float() => (vals[k].clamp(0.0, 1.0) * 255.0).round() as u8,
+                        Some(k) if el.props[k].ty.is_float() => {
+                            (vals[k].clamp(0.0, 1.0) * 255.0).round() as u8
+                        }
                         Some(k) => vals[k].clamp(0.0, 255.0) as u8,
                         None => default,
                     };
@@ -308,7 +316,10 @@ pub fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
                                 poly.push(i as u32);
                             }
                             if n < 3 {
-                                return Err(ferr(place, format!("face {fi} has {n} corners, needs at least 3")));
+                                return Err(ferr(
+                                    place,
+                                    format!("face {fi} has {n} corners, needs at least 3"),
+                                ));
                             }
                             for j in 1..poly.len() - 1 {
                                 triangles.push([poly[0], poly[j], poly[j + 1]]);
@@ -355,7 +366,11 @@ trait Reader {
         let n = self.scalar(ct, name)?;
         // A list longer than the bytes left cannot be real.
         if !(n >= 0.0 && n <= self.remaining() as f64) {
-            return Err(MeshIoError::format(name, place, format!("list length {n} is negative or exceeds the file")));
+            return Err(MeshIoError::format(
+                name,
+                place,
+                format!("list length {n} is negative or exceeds the file"),
+            ));
         }
         Ok(n as usize)
     }
@@ -372,10 +387,15 @@ impl Reader for AsciiReader<'_> {
             return Err(MeshIoError::format(name, self.place(), "file ends inside the data (truncated?)"));
         };
         let place = Place::Line(line + self.line0);
-        let v = crate::stl::parse_f64(tok)
-            .ok_or_else(|| MeshIoError::format(name, place.clone(), format!("expected a number, found {}", snippet(tok))))?;
+        let v = crate::stl::parse_f64(tok).ok_or_else(|| {
+            MeshIoError::format(name, place.clone(), format!("expected a number, found {}", snippet(tok)))
+        })?;
         if !ty.is_float() && v.fract() != 0.0 {
-            return Err(MeshIoError::format(name, place, format!("expected an integer, found {}", snippet(tok))));
+            return Err(MeshIoError::format(
+                name,
+                place,
+                format!("expected an integer, found {}", snippet(tok)),
+            ));
         }
         Ok(v)
     }
@@ -498,7 +518,8 @@ pub fn write_ply(
         } else {
             buf.push(3);
             for &i in t {
-                let i = i32::try_from(i).map_err(|_| std::io::Error::other("vertex index exceeds PLY int"))?;
+                let i =
+                    i32::try_from(i).map_err(|_| std::io::Error::other("vertex index exceeds PLY int"))?;
                 buf.extend_from_slice(&i32b(i));
             }
         }

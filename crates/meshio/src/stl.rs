@@ -17,7 +17,7 @@
 //! count before anything is allocated.
 
 use crate::error::{snippet, MeshIoError, Place};
-use crate::weld::{key_bits32, key_bits64, weld, WeldKey};
+use crate::weld::{key_bits32, key_bits64, weld_with, WeldKey};
 use jawcad_core::Point3;
 use jawcad_mesh::TriMesh;
 use rayon::prelude::*;
@@ -83,60 +83,48 @@ pub fn read_stl_binary(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError>
         ));
     }
     let n_tri = count as usize;
-    if 3 * (n_tri as u64) >= u32::MAX as u64 {
+    if 3 * (n_tri as u64) >= 1 << 31 {
         return Err(MeshIoError::format(name, Place::Byte(80), format!("{count} triangles is too many")));
     }
     let body = &bytes[HEADER + 4..];
-    // Parse corners into f32 bit keys, in parallel over blocks of triangles.
-    const BLOCK: usize = 4096;
-    let mut keys = vec![[0u32; 3]; 3 * n_tri];
-    let bad: Option<usize> = keys
-        .par_chunks_mut(3 * BLOCK)
-        .zip(body.par_chunks(RECORD * BLOCK))
-        .enumerate()
-        .filter_map(|(bi, (out, recs))| {
-            let mut first_bad = None;
-            for (t, (rec, o)) in recs.chunks_exact(RECORD).zip(out.chunks_exact_mut(3)).enumerate() {
-                for (c, key) in o.iter_mut().enumerate() {
-                    let off = 12 + 12 * c;
-                    let mut k = [0u32; 3];
-                    let mut finite = true;
-                    for (a, kk) in k.iter_mut().enumerate() {
-                        let s = off + 4 * a;
-                        let x = f32::from_le_bytes([rec[s], rec[s + 1], rec[s + 2], rec[s + 3]]);
-                        finite &= x.is_finite();
-                        *kk = key_bits32(x);
-                    }
-                    if !finite && first_bad.is_none() {
-                        first_bad = Some((bi * BLOCK + t) * 3 + c);
-                    }
-                    *key = k;
-                }
-            }
-            first_bad
+    // Decode each corner straight from the file while partitioning (no intermediate key array).
+    let key = |c: usize| -> [u32; 3] {
+        let s = (c / 3) * RECORD + 12 + (c % 3) * 12;
+        let r = &body[s..s + 12];
+        let f = |k: usize| key_bits32(f32::from_le_bytes([r[k], r[k + 1], r[k + 2], r[k + 3]]));
+        [f(0), f(4), f(8)]
+    };
+    let w = weld_with(3 * n_tri, key);
+    let positions: Vec<Point3> = w
+        .first_corner
+        .par_iter()
+        .map(|&c| {
+            let k = key(c as usize);
+            Point3::new(f32::from_bits(k[0]) as f64, f32::from_bits(k[1]) as f64, f32::from_bits(k[2]) as f64)
         })
-        .min();
-    if let Some(corner) = bad {
+        .collect();
+    // Every corner equals its vertex bit for bit, so checking the vertices checks every corner, and
+    // the first bad vertex is the first bad corner in the file.
+    if let Some(v) = positions.iter().position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite())) {
+        let corner = w.first_corner[v] as usize;
         let (t, c) = (corner / 3, corner % 3);
         let off = HEADER + 4 + t * RECORD + 12 + 12 * c;
-        let k = keys[corner];
-        let v = k.map(f32::from_bits);
+        let p = positions[v];
         return Err(MeshIoError::format(
             name,
             Place::Byte(off as u64),
-            format!("triangle {t} corner {c} has a non-finite coordinate ({}, {}, {})", v[0], v[1], v[2]),
+            format!("triangle {t} corner {c} has a non-finite coordinate ({}, {}, {})", p.x, p.y, p.z),
         ));
     }
-    Ok(build(&keys, |k| Point3::new(f32::from_bits(k[0]) as f64, f32::from_bits(k[1]) as f64, f32::from_bits(k[2]) as f64)))
+    // Finite coordinates were checked above and the weld makes every index valid.
+    Ok(TriMesh::from_parts_trusted(positions, w.triangles))
 }
 
 fn build<K: WeldKey>(keys: &[K], to_point: impl Fn(&K) -> Point3 + Sync) -> TriMesh {
-    let w = weld(keys);
+    let w = weld_with(keys.len(), |c| keys[c]);
     let positions: Vec<Point3> = w.first_corner.par_iter().map(|&c| to_point(&keys[c as usize])).collect();
-    let triangles: Vec<[u32; 3]> =
-        w.vertex_of_corner.par_chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     // Finite coordinates were checked while parsing and the weld makes every index valid.
-    TriMesh::from_parts_trusted(positions, triangles)
+    TriMesh::from_parts_trusted(positions, w.triangles)
 }
 
 /// A whitespace tokenizer over bytes that tracks 1-based line numbers.
@@ -222,7 +210,9 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
                 Some(_) => Err(err(line, format!("{what} coordinate {} is not finite", snippet(tok)))),
                 None => Err(err(line, format!("expected a {what} coordinate, found {}", snippet(tok)))),
             },
-            None => Err(err(t.line(), format!("file ends where a {what} coordinate was expected (truncated?)"))),
+            None => {
+                Err(err(t.line(), format!("file ends where a {what} coordinate was expected (truncated?)")))
+            }
         }
     };
     let mut solids = 0usize;
@@ -246,7 +236,9 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
                 Some((tok, line)) => {
                     return Err(err(line, format!("expected 'facet' or 'endsolid', found {}", snippet(tok))))
                 }
-                None => return Err(err(t.line(), "file ends inside a solid: no 'endsolid' (truncated?)".into())),
+                None => {
+                    return Err(err(t.line(), "file ends inside a solid: no 'endsolid' (truncated?)".into()))
+                }
             }
             expect(&mut t, b"normal")?;
             for _ in 0..3 {
@@ -267,11 +259,15 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
                 Some((tok, line)) if tok == b"vertex" => {
                     return Err(err(line, format!("facet starting at line {line0} has more than 3 vertices")))
                 }
-                Some((tok, line)) => return Err(err(line, format!("expected 'endloop', found {}", snippet(tok)))),
-                None => return Err(err(t.line(), "file ends where 'endloop' was expected (truncated?)".into())),
+                Some((tok, line)) => {
+                    return Err(err(line, format!("expected 'endloop', found {}", snippet(tok))))
+                }
+                None => {
+                    return Err(err(t.line(), "file ends where 'endloop' was expected (truncated?)".into()))
+                }
             }
             expect(&mut t, b"endfacet")?;
-            if keys.len() >= u32::MAX as usize - 3 {
+            if keys.len() >= (1 << 31) - 3 {
                 return Err(err(t.line(), "too many triangles".into()));
             }
         }
@@ -342,11 +338,8 @@ pub fn write_stl_binary(w: &mut dyn Write, mesh: &TriMesh, header: Option<&str>)
 /// Writes an ASCII STL with the shortest decimals that read back to the same `f64` values.
 pub fn write_stl_ascii(w: &mut dyn Write, mesh: &TriMesh, header: Option<&str>) -> std::io::Result<()> {
     use std::fmt::Write as _;
-    let name: String = header
-        .unwrap_or("jawcad")
-        .chars()
-        .map(|c| if c.is_control() { ' ' } else { c })
-        .collect();
+    let name: String =
+        header.unwrap_or("jawcad").chars().map(|c| if c.is_control() { ' ' } else { c }).collect();
     writeln!(w, "solid {name}")?;
     let mut s = String::with_capacity(1 << 16);
     for t in 0..mesh.n_triangles() {

@@ -78,7 +78,13 @@ fn parse_model(xml: &[u8], name: &str, entry: &str) -> Result<TriMesh, MeshIoErr
                         err(at, format!("vertex {} lacks attribute {}", positions.len(), a[0] as char))
                     })?;
                     let x = crate::stl::parse_f64(v).filter(|x| x.is_finite()).ok_or_else(|| {
-                        err(at, format!("vertex coordinate {:?} is not a finite number", String::from_utf8_lossy(v)))
+                        err(
+                            at,
+                            format!(
+                                "vertex coordinate {:?} is not a finite number",
+                                String::from_utf8_lossy(v)
+                            ),
+                        )
                     })?;
                     c[k] = x * scale;
                 }
@@ -94,9 +100,13 @@ fn parse_model(xml: &[u8], name: &str, entry: &str) -> Result<TriMesh, MeshIoErr
                     let v = attr(tag.attrs, a).ok_or_else(|| {
                         err(at, format!("triangle lacks attribute {}", String::from_utf8_lossy(a)))
                     })?;
-                    let i: usize = std::str::from_utf8(v).ok().and_then(|s| s.parse().ok()).ok_or_else(|| {
-                        err(at, format!("triangle index {:?} is not a number", String::from_utf8_lossy(v)))
-                    })?;
+                    let i: usize =
+                        std::str::from_utf8(v).ok().and_then(|s| s.parse().ok()).ok_or_else(|| {
+                            err(
+                                at,
+                                format!("triangle index {:?} is not a number", String::from_utf8_lossy(v)),
+                            )
+                        })?;
                     if i >= n_obj {
                         return Err(err(
                             at,
@@ -113,8 +123,11 @@ fn parse_model(xml: &[u8], name: &str, entry: &str) -> Result<TriMesh, MeshIoErr
     if !saw_model {
         return Err(err(0, "model part has no <model> element".into()));
     }
-    TriMesh::new(positions, triangles)
-        .map_err(|e| MeshIoError::Mesh { file: name.to_string(), place: Place::File, source: e })
+    TriMesh::new(positions, triangles).map_err(|e| MeshIoError::Mesh {
+        file: name.to_string(),
+        place: Place::File,
+        source: e,
+    })
 }
 
 struct Tag<'a> {

@@ -65,18 +65,27 @@ pub(crate) fn key_bits64(x: f64) -> u64 {
 pub(crate) struct Welded {
     /// For each vertex, the corner index of its first appearance (ascending).
     pub first_corner: Vec<u32>,
-    /// For each corner, its vertex index.
-    pub vertex_of_corner: Vec<u32>,
+    /// The triangles: corners `3t, 3t+1, 3t+2` as vertex indices (a trailing partial triangle is
+    /// dropped; STL always has whole triangles).
+    pub triangles: Vec<[u32; 3]>,
 }
 
 const EMPTY: u32 = u32::MAX;
+/// Marks a first appearance once its id is known; corner indices stay below it (callers check).
+const FIRST: u32 = 1 << 31;
 
-/// Welds `keys` (one per corner). Precondition: `keys.len() < u32::MAX` (callers check).
+/// Welds `keys` (one per corner). Precondition: `keys.len() < 2^31`.
+#[cfg(test)]
 pub(crate) fn weld<K: WeldKey>(keys: &[K]) -> Welded {
-    let n = keys.len();
-    debug_assert!(n < u32::MAX as usize);
+    weld_with(keys.len(), |c| keys[c])
+}
+
+/// Welds `n` corners whose keys `key(c)` gives (called in ascending `c` within each chunk, so a
+/// reader can decode its file on the fly). Precondition: `n < 2^31` (callers check).
+pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -> Welded {
+    debug_assert!(n < FIRST as usize);
     if n == 0 {
-        return Welded { first_corner: Vec::new(), vertex_of_corner: Vec::new() };
+        return Welded { first_corner: Vec::new(), triangles: Vec::new() };
     }
     // Chunks are contiguous corner ranges; the output does not depend on their number.
     let nchunks = (n / (1 << 16)).clamp(1, 64);
@@ -91,13 +100,15 @@ pub(crate) fn weld<K: WeldKey>(keys: &[K]) -> Welded {
         items: Vec<(K, u32)>,
         offs: Vec<usize>,
     }
-    let chunks: Vec<ChunkParts<K>> = keys
-        .par_chunks(chunk_len)
-        .enumerate()
-        .map(|(ci, ks)| {
+    let chunks: Vec<ChunkParts<K>> = (0..nchunks)
+        .into_par_iter()
+        .map(|ci| {
             let base = ci * chunk_len;
+            let end = (base + chunk_len).min(n);
             let mut offs = vec![0usize; np + 1];
-            let parts: Vec<u16> = ks.iter().map(|k| part_of(k.hash64()) as u16).collect();
+            // Two passes over the chunk (count, then scatter), decoding keys twice but hashing
+            // once: cheaper than an intermediate array of keys in fresh memory.
+            let parts: Vec<u16> = (base..end).map(|c| part_of(key(c).hash64()) as u16).collect();
             for &p in &parts {
                 offs[p as usize + 1] += 1;
             }
@@ -105,11 +116,11 @@ pub(crate) fn weld<K: WeldKey>(keys: &[K]) -> Welded {
                 offs[p + 1] += offs[p];
             }
             let mut cursor = offs.clone();
-            let mut items = vec![(K::default(), 0u32); ks.len()];
-            for (j, (k, &p)) in ks.iter().zip(&parts).enumerate() {
-                let c = &mut cursor[p as usize];
-                items[*c] = (*k, (base + j) as u32);
-                *c += 1;
+            let mut items = vec![(K::default(), 0u32); end - base];
+            for (c, &p) in (base..end).zip(&parts) {
+                let slot = &mut cursor[p as usize];
+                items[*slot] = (key(c), c as u32);
+                *slot += 1;
             }
             ChunkParts { items, offs }
         })
@@ -187,7 +198,8 @@ pub(crate) fn weld<K: WeldKey>(keys: &[K]) -> Welded {
     drop(chunks);
     drop(reps);
 
-    // Vertex ids in order of first appearance: a parallel prefix sum over chunks.
+    // Vertex ids in order of first appearance: a parallel prefix sum over chunks. A first
+    // appearance (rep[c] == c) is overwritten in place by its vertex id with the top bit set.
     let firsts: Vec<Vec<u32>> = rep
         .par_chunks(chunk_len)
         .enumerate()
@@ -200,22 +212,22 @@ pub(crate) fn weld<K: WeldKey>(keys: &[K]) -> Welded {
                 .collect()
         })
         .collect();
-    let mut id_of_first = vec![0u32; n];
     let mut offsets = Vec::with_capacity(nchunks);
     let mut acc = 0u32;
     for f in &firsts {
         offsets.push(acc);
         acc += f.len() as u32;
     }
-    id_of_first.par_chunks_mut(chunk_len).enumerate().for_each(|(ci, out)| {
+    rep.par_chunks_mut(chunk_len).enumerate().for_each(|(ci, out)| {
         let base = ci * chunk_len;
         for (k, &c) in firsts[ci].iter().enumerate() {
-            out[c as usize - base] = offsets[ci] + k as u32;
+            out[c as usize - base] = (offsets[ci] + k as u32) | FIRST;
         }
     });
-    let vertex_of_corner: Vec<u32> = rep.par_iter().map(|&r| id_of_first[r as usize]).collect();
+    let id = |r: u32| if r & FIRST != 0 { r & !FIRST } else { rep[r as usize] & !FIRST };
+    let triangles: Vec<[u32; 3]> = rep.par_chunks_exact(3).map(|c| [id(c[0]), id(c[1]), id(c[2])]).collect();
     let first_corner = firsts.concat();
-    Welded { first_corner, vertex_of_corner }
+    Welded { first_corner, triangles }
 }
 
 #[cfg(test)]
@@ -243,7 +255,7 @@ mod tests {
     fn partitioned_weld_matches_serial_hash_map_weld() {
         // Pseudo-random keys from a small alphabet so that many repeat, across many partitions.
         let mut s = 12345u64;
-        let keys: Vec<[u32; 3]> = (0..300_000)
+        let keys: Vec<[u32; 3]> = (0..300_000 * 3)
             .map(|_| {
                 s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 let v = (s >> 33) % 40_000;
@@ -253,11 +265,11 @@ mod tests {
         let w = weld(&keys);
         let (first, voc) = reference(&keys);
         assert_eq!(w.first_corner, first);
-        assert_eq!(w.vertex_of_corner, voc);
+        assert_eq!(w.triangles.concat(), voc);
         // All distinct: the tables must grow.
-        let distinct: Vec<[u32; 3]> = (0..200_000u32).map(|i| [i, i ^ 5, 1]).collect();
+        let distinct: Vec<[u32; 3]> = (0..300_000u32).map(|i| [i, i ^ 5, 1]).collect();
         let w = weld(&distinct);
-        assert_eq!(w.first_corner.len(), 200_000);
-        assert!(w.vertex_of_corner.iter().enumerate().all(|(i, &v)| v as usize == i));
+        assert_eq!(w.first_corner.len(), 300_000);
+        assert!(w.triangles.concat().iter().enumerate().all(|(i, &v)| v as usize == i));
     }
 }

@@ -7,7 +7,8 @@ use std::collections::HashSet;
 
 /// An axis-aligned cube [0, s]³, outward, 8 vertices and 12 triangles.
 fn cube(s: f64) -> TriMesh {
-    let p = (0..8).map(|i| Point3::new(s * (i & 1) as f64, s * ((i >> 1) & 1) as f64, s * ((i >> 2) & 1) as f64));
+    let p =
+        (0..8).map(|i| Point3::new(s * (i & 1) as f64, s * ((i >> 1) & 1) as f64, s * ((i >> 2) & 1) as f64));
     let t = vec![
         [0, 2, 1],
         [1, 2, 3],
@@ -224,7 +225,8 @@ fn ply_colour_and_quality_round_trip_in_every_encoding() {
 fn obj_quads_polygons_negative_indices_and_groups() {
     // The unit cube as six quads in two groups, with texture/normal references and a pentagon
     // (the top face split by a collinear midpoint) written with negative indices.
-    let text = "# cube\nmtllib x.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0 0 1\nv 1 0 1\nv 0 1 1\nv 1 1 1\n\
+    let text =
+        "# cube\nmtllib x.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0 0 1\nv 1 0 1\nv 0 1 1\nv 1 1 1\n\
 v 0.5 0 1\nvt 0 0\nvn 0 0 1\ng sides\nf 1/1/1 3/1/1 4/1/1 2/1/1\nf 1//1 2//1 6//1 5//1\nf 3 7 8 4\n\
 f 1 5 7 3\nf 2 4 8 6\ng top lid\nusemtl m\nf -5 -1 -4 -2 -3\n";
     let m = read_mesh_bytes(text.as_bytes(), "cube.obj", None).unwrap();

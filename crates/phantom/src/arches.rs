@@ -76,8 +76,10 @@ const GINGIVA_WIDTH_MM: f64 = 12.0;
 const GINGIVA_CORNER_MM: f64 = 3.0;
 /// The upper arch is first lifted this far before it is closed onto the lower (mm).
 const INITIAL_LIFT_MM: f64 = 4.0;
-/// Vertex pairs within this distance of the first contact are reported as contacts (mm).
+/// Vertex pairs within this distance of the first contact are reported as contacts (mm), at most
+/// MAX_CONTACTS of them, closest first.
 const CONTACT_REPORT_MM: f64 = 0.02;
+const MAX_CONTACTS: usize = 64;
 
 /// The displacement of the upper arch's start pose from occlusion.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -154,7 +156,7 @@ pub struct Contact {
     pub gap_mm: f64,
 }
 
-/// The ground truth of an arch pair.
+/// The ground truth of an arch pair (contacts at most 64, closest first).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ArchTruth {
     /// The frame of every coordinate.
@@ -208,7 +210,8 @@ impl Curve {
     fn from_points(pts: Vec<[f64; 2]>) -> Curve {
         let mut cum = vec![0.0; pts.len()];
         for i in 1..pts.len() {
-            cum[i] = cum[i - 1] + ((pts[i][0] - pts[i - 1][0]).powi(2) + (pts[i][1] - pts[i - 1][1]).powi(2)).sqrt();
+            cum[i] = cum[i - 1]
+                + ((pts[i][0] - pts[i - 1][0]).powi(2) + (pts[i][1] - pts[i - 1][1]).powi(2)).sqrt();
         }
         Curve { pts, cum }
     }
@@ -394,7 +397,8 @@ fn crown_mesh(
         .iter()
         .map(|d| {
             // Local direction: x → mesiodistal, y → lingual, z → occlusal.
-            let r = (((d.x / a).powi(2) + (d.y / b).powi(2)).powf(0.5 * e) + (d.z / c).abs().powf(e)).powf(-1.0 / e);
+            let r = (((d.x / a).powi(2) + (d.y / b).powi(2)).powf(0.5 * e) + (d.z / c).abs().powf(e))
+                .powf(-1.0 / e);
             let (u, v, s) = (r * d.x, r * d.y, r * d.z);
             let mut p = info.center + info.mesiodistal_axis * u + info.lingual_axis * v + up * s;
             let w = smoothstep((s / c - 0.25) / 0.6);
@@ -404,18 +408,30 @@ fn crown_mesh(
         .collect();
     // Handedness: (mesiodistal, lingual, occlusal) may be a left-handed frame; keep outward order.
     let handed = info.mesiodistal_axis.cross(&info.lingual_axis).dot(&up);
-    let tris = if handed > 0.0 { sphere.1.clone() } else { sphere.1.iter().map(|t| [t[0], t[2], t[1]]).collect() };
+    let tris =
+        if handed > 0.0 { sphere.1.clone() } else { sphere.1.iter().map(|t| [t[0], t[2], t[1]]).collect() };
     (pts, tris)
 }
 
 /// The closed gingiva bar under a row of crowns: a rounded rectangle (lingual × vertical) swept
 /// along the whole arch curve from the right end to the left end, with flat fan caps.
-fn gingiva_mesh(curve: &Curve, end_s: f64, top_z: f64, down: f64, per_mm: f64) -> (Vec<Point3>, Vec<[u32; 3]>) {
+fn gingiva_mesh(
+    curve: &Curve,
+    end_s: f64,
+    top_z: f64,
+    down: f64,
+    per_mm: f64,
+) -> (Vec<Point3>, Vec<[u32; 3]>) {
     // Profile: rounded rectangle in (n, h), h from 0 (occlusal face) to GINGIVA_HEIGHT_MM (away).
     let (hw, hh, r) = (0.5 * GINGIVA_WIDTH_MM, 0.5 * GINGIVA_HEIGHT_MM, GINGIVA_CORNER_MM);
     let per_corner = 8;
     let mut prof = Vec::new();
-    let corners = [(hw - r, hh - r, 0.0), (-(hw - r), hh - r, 90.0), (-(hw - r), -(hh - r), 180.0), (hw - r, -(hh - r), 270.0)];
+    let corners = [
+        (hw - r, hh - r, 0.0),
+        (-(hw - r), hh - r, 90.0),
+        (-(hw - r), -(hh - r), 180.0),
+        (hw - r, -(hh - r), 270.0),
+    ];
     for (cx, cy, start) in corners {
         for k in 0..=per_corner {
             let ang = (start + 90.0 * k as f64 / per_corner as f64).to_radians();
@@ -497,7 +513,9 @@ fn crowns_of(jaw: Jaw, curve: &Curve) -> Vec<CrownInfo> {
     let widths: Vec<f64> = table.iter().map(|c| c[0]).collect();
     let arcs = crown_arcs(&widths);
     let mut out = Vec::with_capacity(14);
-    for (side, quadrant) in [(1.0, if jaw == Jaw::Upper { 20 } else { 30 }), (-1.0, if jaw == Jaw::Upper { 10 } else { 40 })] {
+    for (side, quadrant) in
+        [(1.0, if jaw == Jaw::Upper { 20 } else { 30 }), (-1.0, if jaw == Jaw::Upper { 10 } else { 40 })]
+    {
         for (i, c) in table.iter().enumerate() {
             let (p, t) = curve.at(arcs[i]);
             let occl = if jaw == Jaw::Upper { 1.0 } else { -1.0 };
@@ -553,13 +571,15 @@ fn closing_distance(upper: &TriMesh, lower: &TriMesh) -> (f64, Vec<Contact>) {
         cells: Vec<Vec<u32>>,
     }
     let bin = |m: &TriMesh| -> Bins {
-        let bb = m.bounding_box().unwrap_or(jawcad_core::Aabb { min: Point3::origin(), max: Point3::origin() });
+        let bb =
+            m.bounding_box().unwrap_or(jawcad_core::Aabb { min: Point3::origin(), max: Point3::origin() });
         let min = [bb.min.x, bb.min.y];
         let n = [((bb.max.x - min[0]).ceil() as usize + 1), ((bb.max.y - min[1]).ceil() as usize + 1)];
         let mut cells = vec![Vec::new(); n[0] * n[1]];
         for t in 0..m.n_triangles() {
             let tri = m.triangle(t);
-            let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+            let (mut x0, mut x1, mut y0, mut y1) =
+                (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
             for p in &tri {
                 x0 = x0.min(p.x);
                 x1 = x1.max(p.x);
@@ -585,7 +605,7 @@ fn closing_distance(upper: &TriMesh, lower: &TriMesh) -> (f64, Vec<Contact>) {
         for &t in &b.cells[fx as usize + b.n[0] * fy as usize] {
             let [p0, p1, p2] = m.triangle(t as usize);
             let det = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
-            if det.abs() < 1e-14 {
+            if det == 0.0 {
                 continue;
             }
             let l1 = ((x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (y - p0.y)) / det;
@@ -618,6 +638,7 @@ fn closing_distance(upper: &TriMesh, lower: &TriMesh) -> (f64, Vec<Contact>) {
         .map(|c| Contact { upper: c.1, lower: c.2, gap_mm: c.0 - best })
         .collect();
     contacts.sort_by(|a, b| a.gap_mm.total_cmp(&b.gap_mm).then(a.upper.x.total_cmp(&b.upper.x)));
+    contacts.truncate(MAX_CONTACTS);
     for c in &mut contacts {
         c.upper.z -= best;
     }
@@ -656,9 +677,20 @@ pub fn start_isometry(pose: &StartPose) -> Isometry3 {
 pub fn arches(opts: &ArchOptions) -> Result<ArchPair, PhantomError> {
     let level = opts.crown_subdivisions;
     within("ArchOptions::crown_subdivisions", level as f64, 1.0, 6.0, "must be between 1 and 6")?;
-    within("ArchOptions::gingiva_samples_per_mm", opts.gingiva_samples_per_mm, 0.2, 20.0, "must be between 0.2 and 20")?;
-    for (i, v) in opts.start_pose.translation_mm.iter().chain(opts.start_pose.rotation_deg.iter()).enumerate() {
-        let name = if i < 3 { "ArchOptions::start_pose.translation_mm" } else { "ArchOptions::start_pose.rotation_deg" };
+    within(
+        "ArchOptions::gingiva_samples_per_mm",
+        opts.gingiva_samples_per_mm,
+        0.2,
+        20.0,
+        "must be between 0.2 and 20",
+    )?;
+    for (i, v) in opts.start_pose.translation_mm.iter().chain(opts.start_pose.rotation_deg.iter()).enumerate()
+    {
+        let name = if i < 3 {
+            "ArchOptions::start_pose.translation_mm"
+        } else {
+            "ArchOptions::start_pose.rotation_deg"
+        };
         within(name, *v, -90.0, 90.0, "must be between -90 and 90")?;
     }
     let (lower_curve, upper_curve) = arch_curves();
@@ -708,7 +740,7 @@ pub fn arches(opts: &ArchOptions) -> Result<ArchPair, PhantomError> {
         lower,
         truth: ArchTruth {
             frame: "occlusion frame: x = patient left, y = posterior, z = superior, mm; origin on the \
-                    occlusal plane at the midline, at the depth of the lower central incisors",
+                    occlusal plane at the midline vertex of the lower arch curve",
             true_upper_to_occlusion: truth_iso,
             true_upper_to_occlusion_matrix: mat,
             start_pose: opts.start_pose,

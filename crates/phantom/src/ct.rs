@@ -229,7 +229,8 @@ fn teeth_distances(teeth: &[ToothGeom], q: &Vector3) -> (f64, f64) {
             continue;
         }
         let crown = ellipsoid(&(t.frame * (q - t.crown_c)), &t.axes);
-        let root = capsule(&Point3::from(*q), &Point3::from(t.root_top), &Point3::from(t.root_bottom), t.root_r);
+        let root =
+            capsule(&Point3::from(*q), &Point3::from(t.root_top), &Point3::from(t.root_bottom), t.root_r);
         tooth = tooth.min(smooth_min(crown, root, 1.0));
         let shell = crown.max(-(crown + ENAMEL_MM)).max(t.cej_w - q.z);
         enamel = enamel.min(shell);
@@ -245,9 +246,8 @@ fn superellipsoid4(q: &Vector3, r: &Vector3) -> f64 {
 
 /// The jaw CT phantom (see the module documentation for geometry and values).
 pub fn jaw_ct(opts: &CtOptions) -> Result<JawCt, PhantomError> {
-    for (i, name) in ["CtOptions::voxel_mm[0]", "CtOptions::voxel_mm[1]", "CtOptions::voxel_mm[2]"]
-        .iter()
-        .enumerate()
+    for (i, name) in
+        ["CtOptions::voxel_mm[0]", "CtOptions::voxel_mm[1]", "CtOptions::voxel_mm[2]"].iter().enumerate()
     {
         within(name, opts.voxel_mm[i], 0.05, 10.0, "must be between 0.05 and 10 mm")?;
     }

@@ -24,7 +24,13 @@ const LIPSCHITZ: f64 = 2.0;
 
 /// Samples `f` at `origin + (i·s₀, j·s₁, k·s₂)` for the nodes of `dims` (i fastest), exactly where
 /// the field may be within `band_mm` of zero, by interpolation elsewhere.
-pub(crate) fn sample_narrow_band<F>(f: &F, dims: [usize; 3], origin: Point3, spacing: [f64; 3], band_mm: f64) -> Vec<f64>
+pub(crate) fn sample_narrow_band<F>(
+    f: &F,
+    dims: [usize; 3],
+    origin: Point3,
+    spacing: [f64; 3],
+    band_mm: f64,
+) -> Vec<f64>
 where
     F: Fn(&Point3) -> f64 + Sync,
 {
@@ -49,8 +55,8 @@ where
             f(&pos(cx[a], cy[b], cz[e]))
         })
         .collect();
-    let diag = (BLOCK as f64)
-        * (spacing[0] * spacing[0] + spacing[1] * spacing[1] + spacing[2] * spacing[2]).sqrt();
+    let diag =
+        (BLOCK as f64) * (spacing[0] * spacing[0] + spacing[1] * spacing[1] + spacing[2] * spacing[2]).sqrt();
     let far = LIPSCHITZ * diag + band_mm;
     let mut out = vec![0.0; nx * ny * nz];
     let slab = nx * ny * BLOCK;

@@ -23,6 +23,7 @@
 mod error;
 mod grid;
 
+pub mod arches;
 pub mod ct;
 pub mod mandible;
 pub mod noise;

@@ -36,9 +36,7 @@
 
 use crate::error::{positive, within, PhantomError};
 use crate::grid::sample_narrow_band;
-use crate::sdf::{
-    capsule, ellipsoid, extrude, polygon_2d, project_to_surface, rounded_box_2d, smooth_min,
-};
+use crate::sdf::{capsule, ellipsoid, extrude, polygon_2d, project_to_surface, rounded_box_2d, smooth_min};
 use jawcad_core::{Aabb, Matrix3, Point3, Vector3};
 use jawcad_mesh::TriMesh;
 use jawcad_volume::isosurface::{isosurface_fn, Inside, IsoOptions};
@@ -264,17 +262,8 @@ impl MandibleSdf {
         let neck_base = in_ramus(NECK_BASE[0], NECK_BASE[1], 0.0);
         let beta = CONDYLE_TWIST_DEG.to_radians();
         // Rows: the condyle's mediolateral, anteroposterior and vertical axes (construction frame).
-        let condyle_rot = Matrix3::new(
-            beta.cos(),
-            -beta.sin(),
-            0.0,
-            beta.sin(),
-            beta.cos(),
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        );
+        let condyle_rot =
+            Matrix3::new(beta.cos(), -beta.sin(), 0.0, beta.sin(), beta.cos(), 0.0, 0.0, 0.0, 1.0);
         let th = MANDIBULAR_PLANE_DEG.to_radians();
         let rot = Matrix3::new(1.0, 0.0, 0.0, 0.0, th.cos(), -th.sin(), 0.0, th.sin(), th.cos());
         // Midpoint of the two condyle centres (x cancels by symmetry) goes to the origin.
@@ -285,8 +274,10 @@ impl MandibleSdf {
             |(a0, a1, b0, b1), v| (a0.min(v[0]), a1.max(v[0]), b0.min(v[1]), b1.max(v[1])),
         );
         let plate_r = (0.5 * (amax - amin)).hypot(0.5 * (bmax - bmin)) + RAMUS_ROUND;
-        let ramus_sphere =
-            (in_ramus(0.5 * (amin + amax), 0.5 * (bmin + bmax), 0.0), plate_r.hypot(RAMUS_HALF_THICKNESS) + 0.5);
+        let ramus_sphere = (
+            in_ramus(0.5 * (amin + amax), 0.5 * (bmin + bmax), 0.0),
+            plate_r.hypot(RAMUS_HALF_THICKNESS) + 0.5,
+        );
         let process_sphere = (
             (neck_base + condyle_c) * 0.5,
             0.5 * (condyle_c - neck_base).norm() + CONDYLE_AXES[0].max(NECK_RADIUS) + 0.5,
@@ -496,8 +487,12 @@ impl MandibleSdf {
 
     /// The condylar process: capsule neck and ellipsoidal condyle.
     fn process(&self, q: &Vector3) -> f64 {
-        let neck =
-            capsule(&Point3::from(*q), &Point3::from(self.neck_base), &Point3::from(self.condyle_c), NECK_RADIUS);
+        let neck = capsule(
+            &Point3::from(*q),
+            &Point3::from(self.neck_base),
+            &Point3::from(self.condyle_c),
+            NECK_RADIUS,
+        );
         let local = self.condyle_rot * (q - self.condyle_c);
         let cond = ellipsoid(&local, &Vector3::new(CONDYLE_AXES[0], CONDYLE_AXES[1], CONDYLE_AXES[2]));
         smooth_min(neck, cond, BLEND_CONDYLE)

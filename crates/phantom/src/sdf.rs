@@ -105,11 +105,8 @@ pub fn gradient<F: Fn(&Point3) -> f64>(f: &F, p: &Point3) -> Vector3 {
     let dx = Vector3::new(h, 0.0, 0.0);
     let dy = Vector3::new(0.0, h, 0.0);
     let dz = Vector3::new(0.0, 0.0, h);
-    Vector3::new(
-        f(&(p + dx)) - f(&(p - dx)),
-        f(&(p + dy)) - f(&(p - dy)),
-        f(&(p + dz)) - f(&(p - dz)),
-    ) / (2.0 * h)
+    Vector3::new(f(&(p + dx)) - f(&(p - dx)), f(&(p + dy)) - f(&(p - dy)), f(&(p + dz)) - f(&(p - dz)))
+        / (2.0 * h)
 }
 
 /// Moves `start` onto the zero level set of `f` by Newton steps along the gradient
@@ -123,7 +120,8 @@ pub fn project_to_surface<F: Fn(&Point3) -> f64>(f: &F, start: &Point3) -> (Poin
         }
         let g = gradient(f, &p);
         let g2 = g.norm_squared();
-        if !(g2 > 0.0) {
+        // Zero or NaN gradient: no direction to move in.
+        if g2.is_nan() || g2 <= 0.0 {
             break;
         }
         let mut step = g * (v / g2);

@@ -148,3 +148,12 @@ fn output_is_deterministic_and_bad_options_are_refused() {
     assert!(matches!(e, PhantomError::InvalidOption { option: "MandibleOptions::scale", .. }));
     assert!(e.to_string().contains("scale"));
 }
+
+#[test]
+fn output_does_not_depend_on_the_thread_count() {
+    let o = MandibleOptions { resolution_mm: 1.5, ..Default::default() };
+    let run = |n: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| mandible(&o).unwrap())
+    };
+    assert_eq!(run(1), run(3));
+}

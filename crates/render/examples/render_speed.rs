@@ -17,17 +17,43 @@ fn icosphere(r: f64, level: u32) -> TriMesh {
         [p[0] / l, p[1] / l, p[2] / l]
     };
     let mut v: Vec<[f64; 3]> = [
-        [-1.0, t, 0.0], [1.0, t, 0.0], [-1.0, -t, 0.0], [1.0, -t, 0.0],
-        [0.0, -1.0, t], [0.0, 1.0, t], [0.0, -1.0, -t], [0.0, 1.0, -t],
-        [t, 0.0, -1.0], [t, 0.0, 1.0], [-t, 0.0, -1.0], [-t, 0.0, 1.0],
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
     ]
     .into_iter()
     .map(norm)
     .collect();
     let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
-        [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
-        [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     for _ in 0..level {
         let mut cache: HashMap<(u32, u32), u32> = HashMap::with_capacity(f.len() * 2);
@@ -49,6 +75,16 @@ fn icosphere(r: f64, level: u32) -> TriMesh {
     TriMesh::new(pos, f).expect("valid icosphere")
 }
 
+/// Process CPU time (user + system, s) from `/proc/self/stat` (Linux, 100 ticks/s); `None` elsewhere.
+/// Reported beside the wall time because a shared machine's load inflates wall time.
+fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() {
     let out = std::env::args().nth(1).unwrap_or_else(|| "/tmp/render_speed.png".into());
     let mesh = icosphere(25.0, 8);
@@ -64,19 +100,21 @@ fn main() {
     let _ = render(&layers, &opts).expect("render"); // warm-up (thread pool, page faults)
     let runs = 5;
     let mut best = f64::INFINITY;
+    let cpu0 = cpu_seconds();
     for _ in 0..runs {
         let t = Instant::now();
         let img = render(&layers, &opts).expect("render");
         best = best.min(t.elapsed().as_secs_f64());
         std::hint::black_box(img);
     }
+    let cpu = cpu0.zip(cpu_seconds()).map(|(a, b)| (b - a) / runs as f64);
     let img = render(&layers, &opts).expect("render");
     let t = Instant::now();
     let png = img.encode_png().expect("encode");
     let enc = t.elapsed().as_secs_f64();
     img.write_png(std::path::Path::new(&out)).expect("write");
     println!(
-        "render_speed: {} triangles, {}x{} px, {}x{} supersampling, {} threads: best of {runs} {:.1} ms; PNG encode {:.1} ms ({} bytes) -> {out}",
+        "render_speed: {} triangles, {}x{} px, {}x{} supersampling, {} threads: best of {runs} {:.1} ms wall, {} CPU per render; PNG encode {:.1} ms ({} bytes) -> {out}",
         mesh.n_triangles(),
         opts.width,
         opts.height,
@@ -84,6 +122,7 @@ fn main() {
         opts.supersample,
         rayon::current_num_threads(),
         best * 1e3,
+        cpu.map_or("n/a".to_string(), |c| format!("{:.0} ms", c * 1e3)),
         enc * 1e3,
         png.len()
     );

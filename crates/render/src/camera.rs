@@ -151,12 +151,15 @@ pub(crate) struct Camera {
 }
 
 /// A point in screen space: sample coordinates, normalised depth and the perspective weight `1/z`.
+/// Stored in `f32` (16 bytes) to halve the memory traffic of the rasteriser; `f32` resolves 1/256 of a
+/// sample up to 65 536 samples, the largest raster allowed, and shared vertices stay bit-identical, so
+/// shared edges stay watertight.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct ScreenVertex {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub w_inv: f64,
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+    pub w_inv: f32,
 }
 
 impl Camera {
@@ -251,11 +254,6 @@ impl Camera {
         }
     }
 
-    /// The eye position (perspective) or `None` (orthographic).
-    pub fn eye(&self) -> Option<Point3> {
-        self.perspective.then(|| self.origin + self.to_eye * self.eye_dist)
-    }
-
     /// Projects a world point.
     #[inline]
     pub fn project(&self, p: &Point3) -> ScreenVertex {
@@ -265,16 +263,16 @@ impl Camera {
             let z = self.eye_dist - d;
             let w_inv = 1.0 / z;
             ScreenVertex {
-                x: self.screen_centre.0 + self.scale * u * w_inv,
-                y: self.screen_centre.1 - self.scale * v * w_inv,
-                z: ((self.depth_a - w_inv) * self.depth_b).clamp(0.0, 1.0),
-                w_inv,
+                x: (self.screen_centre.0 + self.scale * u * w_inv) as f32,
+                y: (self.screen_centre.1 - self.scale * v * w_inv) as f32,
+                z: ((self.depth_a - w_inv) * self.depth_b).clamp(0.0, 1.0) as f32,
+                w_inv: w_inv as f32,
             }
         } else {
             ScreenVertex {
-                x: self.screen_centre.0 + self.scale * (u - self.uv_centre.0),
-                y: self.screen_centre.1 - self.scale * (v - self.uv_centre.1),
-                z: ((self.depth_a - d) * self.depth_b).clamp(0.0, 1.0),
+                x: (self.screen_centre.0 + self.scale * (u - self.uv_centre.0)) as f32,
+                y: (self.screen_centre.1 - self.scale * (v - self.uv_centre.1)) as f32,
+                z: ((self.depth_a - d) * self.depth_b).clamp(0.0, 1.0) as f32,
                 w_inv: 1.0,
             }
         }

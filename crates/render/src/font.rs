@@ -171,7 +171,13 @@ mod tests {
         for (i, a) in GLYPHS.iter().enumerate() {
             assert!(a.iter().all(|&r| r < 32), "glyph {i} is wider than 5 columns");
             for (j, b) in GLYPHS.iter().enumerate().skip(i + 1) {
-                assert_ne!(a, b, "glyphs {:?} and {:?} are identical", (i as u8 + 32) as char, (j as u8 + 32) as char);
+                assert_ne!(
+                    a,
+                    b,
+                    "glyphs {:?} and {:?} are identical",
+                    (i as u8 + 32) as char,
+                    (j as u8 + 32) as char
+                );
             }
         }
         // Only the space is blank.

@@ -1,7 +1,7 @@
 //! [`Image`]: an 8-bit RGBA picture and its PNG encoding (deterministic: no time stamp or other
 //! metadata chunk, fixed compression settings, so equal pixels give equal bytes).
 
-use crate::{Rgb, RenderError};
+use crate::{RenderError, Rgb};
 use std::path::Path;
 
 /// An 8-bit sRGB picture with alpha, rows top to bottom, `rgba.len() == 4 * width * height`.

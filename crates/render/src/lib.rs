@@ -41,4 +41,7 @@ pub use camera::{Projection, View};
 pub use color::{ColorMap, ColorMapKind, Rgb};
 pub use error::RenderError;
 pub use image::Image;
-pub use render::{render, Layer, RenderOptions, Shading, MAX_SAMPLES, MAX_SIDE_PX, MAX_SUPERSAMPLE};
+pub use render::{
+    render, render_with_report, Layer, RenderOptions, RenderReport, Shading, MAX_SAMPLES, MAX_SIDE_PX,
+    MAX_SUPERSAMPLE,
+};

@@ -47,7 +47,12 @@ pub(crate) fn format_tick(v: f64, span: f64) -> String {
 
 impl Layout {
     /// Lays out the title and legend for a `width × height` picture.
-    pub fn new(width: u32, height: u32, title: Option<&str>, legend: Option<(ColorMapKind, f64, f64, &str)>) -> Layout {
+    pub fn new(
+        width: u32,
+        height: u32,
+        title: Option<&str>,
+        legend: Option<(ColorMapKind, f64, f64, &str)>,
+    ) -> Layout {
         let ts = (width.min(height) / 384).max(1);
         let (cw, ch) = (ADVANCE_X * ts, ADVANCE_Y * ts);
         let pad = cw;

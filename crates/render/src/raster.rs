@@ -19,8 +19,8 @@ const FIX_HALF: i64 = 128;
 const MAX_COORD: f64 = 1.0e6;
 
 #[inline]
-fn to_fixed(v: f64) -> i64 {
-    (v * FIX_ONE as f64).round() as i64
+fn to_fixed(v: f32) -> i64 {
+    (v as f64 * FIX_ONE as f64).round() as i64
 }
 
 /// First sample index whose centre is at or after fixed coordinate `a`.
@@ -37,7 +37,7 @@ fn last_sample(a: i64) -> i64 {
 
 #[inline]
 fn finite_in_range(v: &ScreenVertex) -> bool {
-    v.x.abs() < MAX_COORD && v.y.abs() < MAX_COORD
+    (v.x as f64).abs() < MAX_COORD && (v.y as f64).abs() < MAX_COORD
 }
 
 /// The sample rows `[first, last]` a triangle can cover, or `None`.
@@ -99,7 +99,11 @@ pub(crate) fn raster_triangle(
     if !v.iter().all(finite_in_range) {
         return;
     }
-    let mut p = [(to_fixed(v[0].x), to_fixed(v[0].y)), (to_fixed(v[1].x), to_fixed(v[1].y)), (to_fixed(v[2].x), to_fixed(v[2].y))];
+    let mut p = [
+        (to_fixed(v[0].x), to_fixed(v[0].y)),
+        (to_fixed(v[1].x), to_fixed(v[1].y)),
+        (to_fixed(v[2].x), to_fixed(v[2].y)),
+    ];
     let area = (p[1].0 - p[0].0) * (p[2].1 - p[0].1) - (p[1].1 - p[0].1) * (p[2].0 - p[0].0);
     if area == 0 {
         return;
@@ -134,14 +138,12 @@ pub(crate) fn raster_triangle(
         c[i] = -(a[i] * ax + b[i] * ay) + if top_left { 0 } else { -1 };
     }
     // Depth plane from the floating-point vertices.
-    let (dx1, dy1, dz1) = (v[1].x - v[0].x, v[1].y - v[0].y, v[1].z - v[0].z);
-    let (dx2, dy2, dz2) = (v[2].x - v[0].x, v[2].y - v[0].y, v[2].z - v[0].z);
+    let (vx0, vy0, vz0) = (v[0].x as f64, v[0].y as f64, v[0].z as f64);
+    let (dx1, dy1, dz1) = (v[1].x as f64 - vx0, v[1].y as f64 - vy0, v[1].z as f64 - vz0);
+    let (dx2, dy2, dz2) = (v[2].x as f64 - vx0, v[2].y as f64 - vy0, v[2].z as f64 - vz0);
     let det = dx1 * dy2 - dy1 * dx2;
-    let (dzdx, dzdy) = if det != 0.0 {
-        ((dz1 * dy2 - dz2 * dy1) / det, (dx1 * dz2 - dx2 * dz1) / det)
-    } else {
-        (0.0, 0.0)
-    };
+    let (dzdx, dzdy) =
+        if det != 0.0 { ((dz1 * dy2 - dz2 * dy1) / det, (dx1 * dz2 - dx2 * dz1) / det) } else { (0.0, 0.0) };
     let qx0 = x0 * FIX_ONE + FIX_HALF;
     for y in y0..=y1 {
         let qy = y * FIX_ONE + FIX_HALF;
@@ -149,12 +151,12 @@ pub(crate) fn raster_triangle(
         for i in 0..3 {
             w[i] = a[i] * qx0 + b[i] * qy + c[i];
         }
-        let sy = y as f64 + 0.5 - v[0].y;
-        let zrow = v[0].z + dzdy * sy;
+        let sy = y as f64 + 0.5 - vy0;
+        let zrow = vz0 + dzdy * sy;
         let step = [a[0] * FIX_ONE, a[1] * FIX_ONE, a[2] * FIX_ONE];
         for x in x0..=x1 {
             if (w[0] | w[1] | w[2]) >= 0 {
-                let z = zrow + dzdx * (x as f64 + 0.5 - v[0].x);
+                let z = zrow + dzdx * (x as f64 + 0.5 - vx0);
                 f(x as usize, y as usize, z.clamp(0.0, 1.0));
             }
             w[0] += step[0];
@@ -169,7 +171,7 @@ mod tests {
     use super::*;
 
     fn sv(x: f64, y: f64) -> ScreenVertex {
-        ScreenVertex { x, y, z: 0.5, w_inv: 1.0 }
+        ScreenVertex { x: x as f32, y: y as f32, z: 0.5, w_inv: 1.0 }
     }
 
     fn coverage(tris: &[[ScreenVertex; 3]], w: usize, h: usize) -> Vec<u32> {

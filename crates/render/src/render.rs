@@ -39,6 +39,9 @@ const BACK_FACE: f64 = 0.6;
 /// widths (per sample of distance) are on different surfaces (an occluding contour); a surface inclined
 /// up to ~80° to the view changes depth by less than 6 sample widths per sample.
 const EDGE_DEPTH_JUMP: f64 = 8.0;
+/// Edge overlay: neighbouring triangles whose normals differ by more than this angle (degrees) meet at a
+/// crease that is outlined (box edges, plate borders; fine meshes of smooth surfaces stay unmarked).
+const CREASE_DEG: f64 = 40.0;
 /// Edge overlay colour and how strongly it covers the shaded colour.
 const EDGE_COLOR: [f64; 3] = [25.0, 25.0, 25.0];
 const EDGE_STRENGTH: f64 = 0.85;
@@ -176,20 +179,21 @@ impl Scene<'_> {
         let (li, t) = self.locate(g);
         let l = &self.layers[li];
         let idx = l.mesh.triangles()[t];
-        let s = [l.screen[idx[0] as usize], l.screen[idx[1] as usize], l.screen[idx[2] as usize]];
+        let sv = [l.screen[idx[0] as usize], l.screen[idx[1] as usize], l.screen[idx[2] as usize]];
+        let s = sv.map(|v| [v.x as f64, v.y as f64, v.w_inv as f64]);
         // Screen-space barycentric coordinates, made perspective-correct with 1/z.
-        let (x0, y0) = (s[0].x, s[0].y);
-        let d = (s[1].x - x0) * (s[2].y - y0) - (s[1].y - y0) * (s[2].x - x0);
+        let (x0, y0) = (s[0][0], s[0][1]);
+        let d = (s[1][0] - x0) * (s[2][1] - y0) - (s[1][1] - y0) * (s[2][0] - x0);
         let mut bary = if d != 0.0 {
-            let b1 = ((px - x0) * (s[2].y - y0) - (py - y0) * (s[2].x - x0)) / d;
-            let b2 = ((s[1].x - x0) * (py - y0) - (s[1].y - y0) * (px - x0)) / d;
+            let b1 = ((px - x0) * (s[2][1] - y0) - (py - y0) * (s[2][0] - x0)) / d;
+            let b2 = ((s[1][0] - x0) * (py - y0) - (s[1][1] - y0) * (px - x0)) / d;
             [1.0 - b1 - b2, b1, b2]
         } else {
             [1.0 / 3.0; 3]
         };
         let mut sum = 0.0;
         for (b, v) in bary.iter_mut().zip(&s) {
-            *b = b.clamp(0.0, 1.0) * v.w_inv;
+            *b = b.clamp(0.0, 1.0) * v[2];
             sum += *b;
         }
         if sum > 0.0 {
@@ -199,33 +203,43 @@ impl Scene<'_> {
         } else {
             bary = [1.0 / 3.0; 3];
         }
-        let p = l.mesh.triangle(t);
-        let nf = (p[1] - p[0]).cross(&(p[2] - p[0]));
-        let to_eye = match self.cam.eye() {
-            Some(e) => e - p[0],
-            None => self.cam.to_eye,
+        // Facing from the screen winding: a triangle counter-clockwise seen from the eye (its outward
+        // side towards the camera) has negative signed area in y-down screen coordinates.
+        let front = d <= 0.0;
+        let face_normal = || {
+            let p = l.mesh.triangle(t);
+            let nf = (p[1] - p[0]).cross(&(p[2] - p[0]));
+            let len = nf.norm();
+            if len > 0.0 {
+                nf / len
+            } else if front {
+                self.cam.to_eye
+            } else {
+                -self.cam.to_eye
+            }
         };
-        let front = nf.dot(&to_eye) >= 0.0;
-        let nf_len = nf.norm();
-        let nf = if nf_len > 0.0 { nf / nf_len } else { self.cam.to_eye };
         let mut n = match (&l.normals, self.flat) {
             (Some(vn), false) => {
-                let v = vn[idx[0] as usize] * bary[0] + vn[idx[1] as usize] * bary[1] + vn[idx[2] as usize] * bary[2];
+                let v = vn[idx[0] as usize] * bary[0]
+                    + vn[idx[1] as usize] * bary[1]
+                    + vn[idx[2] as usize] * bary[2];
                 let len = v.norm();
                 if len > 0.0 {
                     v / len
                 } else {
-                    nf
+                    face_normal()
                 }
             }
-            _ => nf,
+            _ => face_normal(),
         };
         if !front {
             n = -n;
         }
         let base = match (l.scalars, self.cmap) {
             (Some(sc), Some((kind, lo, hi))) => {
-                let v = sc[idx[0] as usize] * bary[0] + sc[idx[1] as usize] * bary[1] + sc[idx[2] as usize] * bary[2];
+                let v = sc[idx[0] as usize] * bary[0]
+                    + sc[idx[1] as usize] * bary[1]
+                    + sc[idx[2] as usize] * bary[2];
                 kind.sample((v - lo) / (hi - lo))
             }
             _ => l.color,
@@ -290,6 +304,35 @@ fn unpack_z(k: u64) -> f32 {
 /// margin, view and colour-range errors for invalid options; [`RenderError::ScalarLength`] and
 /// [`RenderError::InvalidOpacity`] for invalid layers.
 pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderError> {
+    render_with_report(layers, opts).map(|(img, _)| img)
+}
+
+/// What a render did, for the CLI's JSON output and for captions.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RenderReport {
+    /// Picture width (px).
+    pub width: u32,
+    /// Picture height (px).
+    pub height: u32,
+    /// Layers drawn (non-empty, opacity > 0).
+    pub layers_drawn: usize,
+    /// Triangles drawn, over all those layers.
+    pub triangles: u64,
+    /// The scalar range mapped to the colour map's ends, when some layer has scalars.
+    pub scalar_range: Option<(f64, f64)>,
+    /// Whether the legend was drawn (it is left out when the picture is too small for it).
+    pub legend_drawn: bool,
+    /// Orthographic: picture pixels per mm (a scale bar). Perspective: pixels per mm at the scene centre.
+    pub px_per_mm: f64,
+    /// Unit vector from the scene towards the eye (world frame).
+    pub view_direction: [f64; 3],
+}
+
+/// [`render`], also returning a [`RenderReport`].
+pub fn render_with_report(
+    layers: &[Layer],
+    opts: &RenderOptions,
+) -> Result<(Image, RenderReport), RenderError> {
     check_options(opts)?;
     let mut total: u64 = 0;
     for (i, l) in layers.iter().enumerate() {
@@ -298,7 +341,11 @@ pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderErr
         }
         if let Some(s) = l.scalars {
             if s.len() != l.mesh.n_vertices() {
-                return Err(RenderError::ScalarLength { layer: i, got: s.len(), expected: l.mesh.n_vertices() });
+                return Err(RenderError::ScalarLength {
+                    layer: i,
+                    got: s.len(),
+                    expected: l.mesh.n_vertices(),
+                });
             }
         }
         if l.opacity > 0.0 {
@@ -313,6 +360,7 @@ pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderErr
     if visible.is_empty() {
         return Err(RenderError::EmptyScene);
     }
+    let total_drawn: u64 = visible.iter().map(|l| l.mesh.n_triangles() as u64).sum();
 
     // Colour map and range over the visible layers' scalars.
     let with_scalars: Vec<&[f64]> = visible.iter().filter_map(|l| l.scalars).collect();
@@ -332,12 +380,7 @@ pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderErr
     };
     let layout = Layout::new(w, h, opts.title.as_deref(), legend);
     let (ws, hs) = ((w * ss) as usize, (h * ss) as usize);
-    let area = [
-        0.0,
-        (layout.title_h * ss) as f64,
-        ((w - layout.legend_w) * ss) as f64,
-        hs as f64,
-    ];
+    let area = [0.0, (layout.title_h * ss) as f64, ((w - layout.legend_w) * ss) as f64, hs as f64];
     // The camera is fitted to every layer with triangles, hidden (opacity 0) ones included, so that
     // hiding a layer does not move the others in the picture.
     let framed: Vec<&Layer> = layers.iter().filter(|l| !l.mesh.is_empty()).collect();
@@ -426,7 +469,7 @@ pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderErr
 
     // Box downsample.
     let mut img = Image::filled(w, h, bg);
-    let n = (ss * ss) as u32;
+    let n = ss * ss;
     img.rgba.par_chunks_mut(4 * w as usize).enumerate().for_each(|(y, row)| {
         for x in 0..w as usize {
             let mut acc = [0u32; 3];
@@ -448,23 +491,58 @@ pub fn render(layers: &[Layer], opts: &RenderOptions) -> Result<Image, RenderErr
 
     let text = if bg.luma() > 128.0 { Rgb::BLACK } else { Rgb::WHITE };
     layout.draw(&mut img, opts.title.as_deref(), text);
-    Ok(img)
+    let report = RenderReport {
+        width: w,
+        height: h,
+        layers_drawn: scene.layers.len(),
+        triangles: total_drawn,
+        scalar_range: cmap.map(|(_, lo, hi)| (lo, hi)),
+        legend_drawn: layout.legend.is_some(),
+        px_per_mm: scene.cam.samples_per_mm / ss as f64,
+        view_direction: [scene.cam.to_eye.x, scene.cam.to_eye.y, scene.cam.to_eye.z],
+    };
+    Ok((img, report))
 }
 
 /// Darkens the samples of a surface within `ss` samples (one output pixel) of where it occludes
 /// something: the background, a farther layer, or a farther part of itself (a depth jump larger than
-/// [`EDGE_DEPTH_JUMP`] sample widths per sample). Lines therefore lie on the occluding side, one pixel wide.
+/// [`EDGE_DEPTH_JUMP`] sample widths per sample); and one side of creases, where neighbouring samples
+/// lie on triangles of one layer whose normals differ by more than [`CREASE_DEG`]. Lines therefore lie
+/// on the occluding side, about one pixel wide.
 fn overlay_edges(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usize, hs: usize, ss: u32) {
     let reach = ss as usize;
     let zscale = scene.cam.samples_per_mm * scene.cam.depth_range_mm;
     let thr = if zscale > 0.0 { (EDGE_DEPTH_JUMP / zscale) as f32 } else { f32::INFINITY };
+    let crease_cos = CREASE_DEG.to_radians().cos() as f32;
+    // Unit face normals by global triangle id (zero for degenerate triangles, which never crease).
+    let fnorm: Vec<[f32; 3]> = scene
+        .layers
+        .iter()
+        .flat_map(|l| {
+            let m = l.mesh;
+            (0..m.n_triangles())
+                .into_par_iter()
+                .map(move |t| {
+                    let n = m.face_normal_scaled(t);
+                    let len = n.norm();
+                    if len > 0.0 {
+                        [(n.x / len) as f32, (n.y / len) as f32, (n.z / len) as f32]
+                    } else {
+                        [0.0; 3]
+                    }
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let dot = |a: &[f32; 3], b: &[f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     color.par_chunks_mut(ws).enumerate().for_each(|(y, crow)| {
         for (x, c) in crow.iter_mut().enumerate() {
             let key = keys[y * ws + x];
             if key == EMPTY {
                 continue;
             }
-            let layer = scene.locate(key as u32).0;
+            let g = key as u32;
+            let layer = scene.locate(g).0;
             let z = unpack_z(key);
             let mut edge = false;
             'search: for d in 1..=reach {
@@ -476,15 +554,19 @@ fn overlay_edges(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usize, 
                 ];
                 for j in nbrs.into_iter().flatten() {
                     let kn = keys[j];
-                    let occludes = kn == EMPTY || {
-                        let zn = unpack_z(kn);
-                        if scene.locate(kn as u32).0 != layer {
+                    let marks = kn == EMPTY || {
+                        let (gn, zn) = (kn as u32, unpack_z(kn));
+                        if scene.locate(gn).0 != layer {
                             zn > z
                         } else {
                             zn - z > thr * d as f32
+                                || (gn > g && {
+                                    let (a, b) = (&fnorm[g as usize], &fnorm[gn as usize]);
+                                    dot(a, a) > 0.0 && dot(b, b) > 0.0 && dot(a, b) < crease_cos
+                                })
                         }
                     };
-                    if occludes {
+                    if marks {
                         edge = true;
                         break 'search;
                     }
@@ -500,7 +582,14 @@ fn overlay_edges(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usize, 
 }
 
 /// Draws the transparent layers' triangles back to front over the shaded opaque surface.
-fn draw_transparent(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usize, hs: usize, n_bands: usize) {
+fn draw_transparent(
+    scene: &Scene,
+    keys: &[u64],
+    color: &mut [[u8; 3]],
+    ws: usize,
+    hs: usize,
+    n_bands: usize,
+) {
     let mut ids: Vec<(f64, u32)> = scene
         .layers
         .iter()
@@ -508,7 +597,7 @@ fn draw_transparent(scene: &Scene, keys: &[u64], color: &mut [[u8; 3]], ws: usiz
         .flat_map(|l| l.offset..l.offset + l.mesh.n_triangles() as u32)
         .map(|g| {
             let v = scene.screen_tri(g);
-            ((v[0].z + v[1].z + v[2].z) / 3.0, g)
+            ((v[0].z as f64 + v[1].z as f64 + v[2].z as f64) / 3.0, g)
         })
         .collect();
     if ids.is_empty() {

@@ -3,7 +3,10 @@
 mod common;
 
 use common::{cuboid, icosphere, square_y};
-use jawcad_render::{render, ColorMap, ColorMapKind, Image, Layer, Projection, RenderError, RenderOptions, Rgb, Shading, View};
+use jawcad_render::{
+    render, render_with_report, ColorMap, ColorMapKind, Image, Layer, Projection, RenderError, RenderOptions,
+    Rgb, Shading, View,
+};
 
 fn opts(w: u32, h: u32, view: View, ss: u32) -> RenderOptions {
     RenderOptions { width: w, height: h, view, supersample: ss, margin: 0.1, ..Default::default() }
@@ -44,9 +47,15 @@ fn unit_cube_front_view_covers_its_analytic_projection() {
     // 0.8 · 100 = 80 px and centred at (100, 50), so it covers x in [60, 140), y in [10, 90).
     let cube = cuboid([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]);
     for ss in [1, 2, 3] {
-        let o = RenderOptions { background: Rgb::BLACK, shading: Shading::Flat, ..opts(200, 100, View::Front, ss) };
-        let img = render(&[Layer::new(&cube, Rgb::WHITE)], &o).unwrap();
+        let o = RenderOptions {
+            background: Rgb::BLACK,
+            shading: Shading::Flat,
+            ..opts(200, 100, View::Front, ss)
+        };
+        let (img, rep) = render_with_report(&[Layer::new(&cube, Rgb::WHITE)], &o).unwrap();
         assert_eq!(coverage_box(&img, Rgb::BLACK), Some((60, 10, 139, 89)), "supersample {ss}");
+        assert_eq!((rep.px_per_mm, rep.triangles, rep.layers_drawn), (80.0, 12, 1));
+        assert_eq!(rep.view_direction, [0.0, -1.0, 0.0]);
         // Edges lie on pixel boundaries, so every pixel inside is fully covered and lit alike (flat face).
         let c = img.rgb(60, 10).unwrap();
         assert_eq!(img.rgb(139, 89).unwrap(), c);
@@ -100,8 +109,10 @@ fn nearer_square_hides_the_farther_one_whatever_the_order() {
     let red = square_y(-1.0, 0.0, 2.0, 0.0, 2.0);
     let blue = square_y(1.0, 1.0, 3.0, 1.0, 3.0);
     let o = opts(300, 300, View::Front, 2);
-    let a = render(&[Layer::new(&red, Rgb::new(255, 0, 0)), Layer::new(&blue, Rgb::new(0, 0, 255))], &o).unwrap();
-    let b = render(&[Layer::new(&blue, Rgb::new(0, 0, 255)), Layer::new(&red, Rgb::new(255, 0, 0))], &o).unwrap();
+    let a =
+        render(&[Layer::new(&red, Rgb::new(255, 0, 0)), Layer::new(&blue, Rgb::new(0, 0, 255))], &o).unwrap();
+    let b =
+        render(&[Layer::new(&blue, Rgb::new(0, 0, 255)), Layer::new(&red, Rgb::new(255, 0, 0))], &o).unwrap();
     assert_eq!(a, b, "drawing order must not matter");
     // Scene [0, 3] × [0, 3] mm maps to 240 px from (30, 30): overlap [1, 2]² is px [110, 190) in x and,
     // with z up, rows [110, 190).
@@ -174,8 +185,11 @@ fn transparent_layer_blends_over_the_opaque_surface() {
     let blue = square_y(1.0, 1.0, 3.0, 1.0, 3.0);
     let o = opts(300, 300, View::Front, 1);
     let pic = |a: f64| {
-        render(&[Layer::new(&blue, Rgb::new(0, 0, 255)), Layer::new(&red, Rgb::new(255, 0, 0)).with_opacity(a)], &o)
-            .unwrap()
+        render(
+            &[Layer::new(&blue, Rgb::new(0, 0, 255)), Layer::new(&red, Rgb::new(255, 0, 0)).with_opacity(a)],
+            &o,
+        )
+        .unwrap()
     };
     let (back, front, half) = (pic(0.0), pic(1.0), pic(0.5));
     for (x, y) in [(150, 150), (170, 120)] {
@@ -188,8 +202,14 @@ fn transparent_layer_blends_over_the_opaque_surface() {
     // A transparent layer behind the opaque one is hidden: same pixels as with it switched off.
     let behind = square_y(5.0, 0.0, 3.0, 0.0, 3.0);
     let pic2 = |a: f64| {
-        render(&[Layer::new(&red, Rgb::new(255, 0, 0)), Layer::new(&behind, Rgb::new(0, 255, 0)).with_opacity(a)], &o)
-            .unwrap()
+        render(
+            &[
+                Layer::new(&red, Rgb::new(255, 0, 0)),
+                Layer::new(&behind, Rgb::new(0, 255, 0)).with_opacity(a),
+            ],
+            &o,
+        )
+        .unwrap()
     };
     let (on, off) = (pic2(0.5), pic2(0.0));
     assert_eq!(on.rgb(60, 250), off.rgb(60, 250));
@@ -209,9 +229,14 @@ fn png_round_trips_and_is_deterministic_across_thread_counts() {
         title: Some("determinism".into()),
         ..Default::default()
     };
-    let layers = [Layer::new(&s, Rgb::BONE).with_scalars(&scal), Layer::new(&cube, Rgb::TITANIUM).with_opacity(0.4)];
+    let layers =
+        [Layer::new(&s, Rgb::BONE).with_scalars(&scal), Layer::new(&cube, Rgb::TITANIUM).with_opacity(0.4)];
     let run = |threads| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| render(&layers, &o).unwrap())
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| render(&layers, &o).unwrap())
     };
     let a = run(1);
     let b = run(4);
@@ -266,7 +291,10 @@ fn legend_shows_the_colour_bar_ends_and_text() {
     let (bx, ty, by) = found.expect("no colour bar from #fde725 down to #440154 in the right quarter");
     // Text (black on white) appears right of the bar (tick labels) and above it (label).
     let black_in = |img: &Image, x0: u32, x1: u32, y0: u32, y1: u32| {
-        (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).filter(|&(x, y)| img.rgb(x, y) == Some(Rgb::BLACK)).count()
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| img.rgb(x, y) == Some(Rgb::BLACK))
+            .count()
     };
     assert!(black_in(&img, bx + 20, 400, ty.saturating_sub(8), ty + 8) > 10, "no max tick label");
     assert!(black_in(&img, bx + 20, 400, by - 8, by + 8) > 10, "no min tick label");
@@ -280,7 +308,7 @@ fn legend_shows_the_colour_bar_ends_and_text() {
 }
 
 #[test]
-fn edges_outline_the_silhouette_only() {
+fn edges_outline_the_silhouette_and_leave_faces_alone() {
     let cube = cuboid([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]);
     let plain = render(&[Layer::new(&cube, Rgb::BONE)], &opts(200, 100, View::Front, 2)).unwrap();
     let o = RenderOptions { edges: true, ..opts(200, 100, View::Front, 2) };
@@ -320,12 +348,75 @@ fn invalid_input_gives_typed_errors() {
     assert!(matches!(e, Err(RenderError::InvalidSupersample { factor: 0, .. })));
     let e = render(&l, &RenderOptions { width: 16384, height: 16384, supersample: 2, ..ok.clone() });
     assert!(matches!(e, Err(RenderError::TooManySamples { .. })));
-    let e = render(&l, &RenderOptions { view: View::Custom { azimuth_deg: f64::INFINITY, elevation_deg: 0.0 }, ..ok.clone() });
+    let e = render(
+        &l,
+        &RenderOptions {
+            view: View::Custom { azimuth_deg: f64::INFINITY, elevation_deg: 0.0 },
+            ..ok.clone()
+        },
+    );
     assert!(matches!(e, Err(RenderError::InvalidView(_))));
-    let e = render(&l, &RenderOptions { projection: Projection::Perspective { fov_deg: 180.0 }, ..ok.clone() });
+    let e =
+        render(&l, &RenderOptions { projection: Projection::Perspective { fov_deg: 180.0 }, ..ok.clone() });
     assert!(matches!(e, Err(RenderError::InvalidView(_))));
     let e = render(&l, &RenderOptions { margin: 0.5, ..ok });
     assert!(matches!(e, Err(RenderError::InvalidOption(_))));
     let bad = Image { width: 2, height: 2, rgba: vec![0; 3] };
     assert!(matches!(bad.encode_png(), Err(RenderError::Png(_))));
+}
+
+#[test]
+fn edges_mark_creases_between_faces() {
+    // From azimuth 45 the cube shows its -y and +x faces, meeting at the vertical edge x = 1, y = 0,
+    // which projects onto the centre column (u = 0.5 cos 45 - 0.5 sin 45 = 0).
+    let cube = cuboid([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]);
+    let v = View::Custom { azimuth_deg: 45.0, elevation_deg: 0.0 };
+    let o = RenderOptions { shading: Shading::Flat, ..opts(200, 200, v, 2) };
+    let plain = render(&[Layer::new(&cube, Rgb::BONE)], &o).unwrap();
+    let edged = render(&[Layer::new(&cube, Rgb::BONE)], &RenderOptions { edges: true, ..o }).unwrap();
+    let dark = |img: &Image, x: u32| img.rgb(x, 100).unwrap().r < 100;
+    assert!(!dark(&plain, 99) && !dark(&plain, 100));
+    assert!(dark(&edged, 99) || dark(&edged, 100), "no crease line at the centre column");
+    // Away from the crease the faces are unchanged.
+    assert_eq!(edged.rgb(70, 100), plain.rgb(70, 100));
+    assert_eq!(edged.rgb(130, 100), plain.rgb(130, 100));
+}
+
+#[test]
+fn back_faces_are_lit_two_sided_and_darker() {
+    // The same square with both windings: seen from its outward side and from behind. Two-sided lighting
+    // flips the normal of the back face (same hue, both lit), then darkens it.
+    let front = square_y(0.0, 0.0, 1.0, 0.0, 1.0);
+    let (p, t) = front.clone().into_parts();
+    let back = jawcad_mesh::TriMesh::new(p, t.iter().map(|&[a, b, c]| [a, c, b]).collect()).unwrap();
+    let o = RenderOptions { shading: Shading::Flat, ..opts(100, 100, View::Front, 1) };
+    let f = render(&[Layer::new(&front, Rgb::new(200, 100, 50))], &o).unwrap().rgb(50, 50).unwrap();
+    let b = render(&[Layer::new(&back, Rgb::new(200, 100, 50))], &o).unwrap().rgb(50, 50).unwrap();
+    assert!(b.r < f.r && b.g < f.g && b.b < f.b, "back {b:?} not darker than front {f:?}");
+    assert!(b.r > b.g && b.g > b.b && b.r > 60, "back face keeps its hue and is lit: {b:?}");
+}
+
+#[test]
+fn real_mandible_projects_to_its_extents() {
+    // ArtiSynth's dentate mandible (see shared/data/SOURCES.md): mm, z up, chin at -y, subject's left
+    // at +x, i.e. the LPS axes. Orthographic views must show its box extents at the fitted scale.
+    let Some(dir) = common::shared_data() else {
+        eprintln!("skipped: ../shared/data is absent");
+        return;
+    };
+    let jaw = common::load_obj(&dir.join("mandible/artisynth_dynjaw/jaw_smooth.obj"));
+    let e = jaw.bounding_box().unwrap().extent();
+    for (view, ew, eh) in [(View::Front, e.x, e.z), (View::Left, e.y, e.z), (View::Top, e.x, e.y)] {
+        let (w, h) = (400u32, 300u32);
+        let o = RenderOptions { background: Rgb::BLACK, ..opts(w, h, view, 2) };
+        let img = render(&[Layer::new(&jaw, Rgb::BONE)], &o).unwrap();
+        let scale = (w as f64 * 0.8 / ew).min(h as f64 * 0.8 / eh);
+        let (x0, y0, x1, y1) = coverage_box(&img, Rgb::BLACK).unwrap();
+        let (gw, gh) = ((x1 - x0 + 1) as f64, (y1 - y0 + 1) as f64);
+        assert!((gw - ew * scale).abs() <= 1.5, "{view:?}: width {gw} px, expected {:.1}", ew * scale);
+        assert!((gh - eh * scale).abs() <= 1.5, "{view:?}: height {gh} px, expected {:.1}", eh * scale);
+        // Centred in the picture.
+        assert!(((x0 + x1) as f64 / 2.0 - w as f64 / 2.0).abs() <= 1.0);
+        assert!(((y0 + y1) as f64 / 2.0 - h as f64 / 2.0).abs() <= 1.0);
+    }
 }

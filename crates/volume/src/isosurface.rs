@@ -20,10 +20,14 @@
 //! parallel with rayon and concatenated in slab order, so the output is byte-identical whatever the
 //! number of threads. Vertices are numbered layer by layer in raster order; triangles by cube.
 //!
+//! Speed: a 512×512×400 `i16` volume (a wavy spherical shell, 1.96 M triangles) took 0.73 s of CPU on
+//! one thread (release build; VTK's flying edges: about 0.23 s); the 512×512×110 phantom head CT at
+//! +450 HU (584 k triangles) 0.21 s. Rows of cubes that are entirely inside or outside are skipped.
+//!
 //! Frame: output positions are patient LPS millimetres through the volume's geometry
 //! (`origin + direction · diag(spacing) · (i, j, k)`). Orientation: triangles are counter-clockwise
 //! seen from outside, so normals point out of the inside region (toward lower values when
-//! `inside = Inside::Above`).
+//! `inside = Inside::Above`), also for a left-handed (reflecting) direction matrix.
 
 use crate::Volume;
 use jawcad_core::{tol, Matrix3, Point3, Vector3};
@@ -280,12 +284,17 @@ struct Grid<'a, F: Fn(usize, usize, usize) -> f64 + Sync> {
     f: &'a F,
     iso: f64,
     above: bool,
+    /// The direction matrix is a reflection (a left-handed LPS frame): the winding chosen in index
+    /// space must be reversed to face outward in LPS.
+    flip: bool,
 }
 
 /// Per-corner-layer scratch: samples and vertex ids of the x, y and z edges from each corner.
 struct Layer {
     val: Vec<f64>,
     inside: Vec<bool>,
+    /// Per row of corners: 0 all outside, 1 all inside, 2 mixed (lets uniform rows be skipped).
+    row: Vec<u8>,
     ex: Vec<u32>,
     ey: Vec<u32>,
     ez: Vec<u32>,
@@ -298,6 +307,7 @@ impl Layer {
         Layer {
             val: vec![f64::NAN; n],
             inside: vec![false; n],
+            row: Vec::new(),
             ex: vec![NONE; n],
             ey: vec![NONE; n],
             ez: vec![NONE; n],
@@ -331,6 +341,15 @@ impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
                 l.inside[idx] = self.is_inside(v);
             }
         }
+        l.row.clear();
+        l.row.extend(l.inside.chunks_exact(px).map(|r| {
+            let first = r[0];
+            if r.iter().all(|&x| x == first) {
+                first as u8
+            } else {
+                2
+            }
+        }));
     }
 
     /// Position of the crossing between padded corner `(pi, pj, pk)` with value `va` and its neighbour
@@ -354,13 +373,18 @@ impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
         // No reset of the ids: the case table only ever looks up edges that cross, and every crossing
         // edge of this layer is written below, so stale ids of non-crossing edges are never read.
         for pj in 0..py {
+            let x_edges = l.row[pj] == 2;
+            let y_edges = pj + 1 < py && (l.row[pj] == 2 || l.row[pj] != l.row[pj + 1]);
+            if !(x_edges || y_edges) {
+                continue;
+            }
             for pi in 0..px {
                 let a = pi + px * pj;
-                if pi + 1 < px && l.inside[a] != l.inside[a + 1] {
+                if x_edges && pi + 1 < px && l.inside[a] != l.inside[a + 1] {
                     l.ex[a] = pos.len() as u32;
                     pos.push(self.crossing(pi, pj, pk, 0, l.val[a], l.val[a + 1]));
                 }
-                if pj + 1 < py && l.inside[a] != l.inside[a + px] {
+                if y_edges && l.inside[a] != l.inside[a + px] {
                     l.ey[a] = pos.len() as u32;
                     pos.push(self.crossing(pi, pj, pk, 1, l.val[a], l.val[a + px]));
                 }
@@ -371,10 +395,16 @@ impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
     /// Vertices on the z edges from corner layer `pk` (in `lo`) to `pk + 1` (in `hi`).
     fn z_vertices(&self, pk: usize, lo: &mut Layer, hi: &Layer, pos: &mut Vec<Point3>) {
         let [px, py, _] = self.p;
-        for a in 0..px * py {
-            if lo.inside[a] != hi.inside[a] {
-                lo.ez[a] = pos.len() as u32;
-                pos.push(self.crossing(a % px, a / px, pk, 2, lo.val[a], hi.val[a]));
+        for pj in 0..py {
+            if lo.row[pj] == hi.row[pj] && lo.row[pj] < 2 {
+                continue;
+            }
+            for pi in 0..px {
+                let a = pi + px * pj;
+                if lo.inside[a] != hi.inside[a] {
+                    lo.ez[a] = pos.len() as u32;
+                    pos.push(self.crossing(pi, pj, pk, 2, lo.val[a], hi.val[a]));
+                }
             }
         }
     }
@@ -391,6 +421,10 @@ impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
                 | (hi.inside[a + px] as usize) << 6
         };
         for pj in 0..py - 1 {
+            let r = lo.row[pj];
+            if r < 2 && lo.row[pj + 1] == r && hi.row[pj] == r && hi.row[pj + 1] == r {
+                continue;
+            }
             let mut left = column(px * pj);
             for pi in 0..px - 1 {
                 let a = pi + px * pj;
@@ -420,7 +454,8 @@ impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
                 };
                 let (s, e) = (table.offsets[case] as usize, table.offsets[case + 1] as usize);
                 for t in &table.tris[s..e] {
-                    out.push([id(t[0]), id(t[1]), id(t[2])]);
+                    let (a, b, c) = (id(t[0]), id(t[1]), id(t[2]));
+                    out.push(if self.flip { [a, c, b] } else { [a, b, c] });
                 }
             }
         }
@@ -477,6 +512,7 @@ where
         f,
         iso: opts.iso,
         above: matches!(opts.inside, Inside::Above),
+        flip: dir.determinant() < 0.0,
     };
     let table = case_table();
     let n_cube_layers = dims[2] + 1;

@@ -108,6 +108,17 @@ fn iso_volume_touching_the_border_is_closed_and_uses_lps_geometry() {
     assert!((bb.max.x - 100.25).abs() < 1e-9 && (bb.min.x - 98.25).abs() < 1e-9, "{bb:?}");
     assert!((bb.min.z - -21.0).abs() < 1e-9 && (bb.max.z - -17.0).abs() < 1e-9, "{bb:?}");
     assert!(m.signed_volume() > 0.0);
+    // A left-handed frame (k toward inferior, as a DICOM stack sorted head first can give): still
+    // outward, volume positive and equal.
+    let dir_lh = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0);
+    let lh = Volume::from_data([4, 3, 2], [0.5, 0.8, 2.0], origin, dir_lh, vec![1000i16; 24]).unwrap();
+    let mlh = isosurface(&lh, &IsoOptions { iso: 300.0, inside: Inside::Above });
+    assert!(
+        (mlh.signed_volume() - m.signed_volume()).abs() < 1e-9,
+        "{} vs {}",
+        mlh.signed_volume(),
+        m.signed_volume()
+    );
     // Nothing inside: empty.
     let none = isosurface(&v, &IsoOptions { iso: 2000.0, inside: Inside::Above });
     assert!(none.is_empty());

@@ -16,12 +16,18 @@ pub fn cube_at(a: f64, o: [f64; 3]) -> TriMesh {
     }
     // Vertex i = x + 2y + 4z; faces counter-clockwise seen from outside.
     let t = vec![
-        [0, 2, 1], [1, 2, 3], // z = 0
-        [4, 5, 6], [5, 7, 6], // z = a
-        [0, 1, 4], [1, 5, 4], // y = 0
-        [2, 6, 3], [3, 6, 7], // y = a
-        [0, 4, 2], [2, 4, 6], // x = 0
-        [1, 3, 5], [3, 7, 5], // x = a
+        [0, 2, 1],
+        [1, 2, 3], // z = 0
+        [4, 5, 6],
+        [5, 7, 6], // z = a
+        [0, 1, 4],
+        [1, 5, 4], // y = 0
+        [2, 6, 3],
+        [3, 6, 7], // y = a
+        [0, 4, 2],
+        [2, 4, 6], // x = 0
+        [1, 3, 5],
+        [3, 7, 5], // x = a
     ];
     TriMesh::new(p, t).unwrap()
 }
@@ -114,8 +120,7 @@ pub fn remove_south_cap(m: &mut TriMesh, r: f64, n_lat: u32, k: u32) {
 }
 
 fn remove_where(m: &mut TriMesh, f: impl Fn(&Point3) -> bool) {
-    let keep: Vec<bool> =
-        (0..m.n_triangles()).map(|t| !m.triangle(t).iter().any(&f)).collect();
+    let keep: Vec<bool> = (0..m.n_triangles()).map(|t| !m.triangle(t).iter().any(&f)).collect();
     m.retain_triangles(&keep);
     m.remove_unreferenced_vertices();
 }

@@ -86,3 +86,44 @@ pub fn distance_to_mesh(m: &TriMesh, p: &Point3) -> f64 {
     }
     best
 }
+
+/// The sub-mesh of the triangles labelled `name` (vertices renumbered).
+pub fn labelled_part(m: &TriMesh, name: &str) -> Option<TriMesh> {
+    let labels = m.face_labels()?;
+    let id = labels.names.iter().position(|n| n == name)? as u32;
+    let keep: Vec<bool> = labels.per_triangle.iter().map(|&l| l == id).collect();
+    let mut part = TriMesh::new(m.positions().to_vec(), m.triangles().to_vec()).ok()?;
+    part.retain_triangles(&keep);
+    part.remove_unreferenced_vertices();
+    Some(part)
+}
+
+/// Whether `p` is inside the closed mesh `m`: parity of crossings of a ray along a fixed, generic
+/// direction (Möller–Trumbore intersection, brute force).
+pub fn inside_by_parity(m: &TriMesh, p: &Point3) -> bool {
+    let d = jawcad_core::Vector3::new(0.5773, 0.5774, 0.5775).normalize();
+    let mut crossings = 0;
+    for t in 0..m.n_triangles() {
+        let [a, b, c] = m.triangle(t);
+        let (e1, e2) = (b - a, c - a);
+        let h = d.cross(&e2);
+        let det = e1.dot(&h);
+        if det == 0.0 {
+            continue;
+        }
+        let s = p - a;
+        let u = s.dot(&h) / det;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let q = s.cross(&e1);
+        let v = d.dot(&q) / det;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        if e2.dot(&q) / det > 0.0 {
+            crossings += 1;
+        }
+    }
+    crossings % 2 == 1
+}

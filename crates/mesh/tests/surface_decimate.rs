@@ -1,0 +1,224 @@
+//! Quadric decimation against closed forms and invariants: an icosphere stays a closed 2-manifold
+//! of genus 0 with no flipped triangle, reaches the exact target count and keeps the sphere's
+//! volume; a flat grid decimates to an exactly planar mesh of the same area; the result does not
+//! depend on the number of threads.
+
+use jawcad_core::Point3;
+use jawcad_mesh::decimate::{decimate, DecimateOptions, DecimateTarget};
+use jawcad_mesh::smooth::BoundaryPolicy;
+use jawcad_mesh::TriMesh;
+use std::collections::HashMap;
+
+/// Icosphere of radius `r` with `levels` 1-to-4 subdivisions (outward, closed).
+fn icosphere(r: f64, levels: u32) -> TriMesh {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut p: Vec<Point3> = [
+        [-1.0, t, 0.0], [1.0, t, 0.0], [-1.0, -t, 0.0], [1.0, -t, 0.0],
+        [0.0, -1.0, t], [0.0, 1.0, t], [0.0, -1.0, -t], [0.0, 1.0, -t],
+        [t, 0.0, -1.0], [t, 0.0, 1.0], [-t, 0.0, -1.0], [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|c| Point3::from(nalgebra::Vector3::new(c[0], c[1], c[2]).normalize()))
+    .collect();
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+        [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+        [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut mid = HashMap::new();
+        let mut nf = Vec::with_capacity(f.len() * 4);
+        let mut m = |a: u32, b: u32, p: &mut Vec<Point3>| -> u32 {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let q = nalgebra::center(&p[a as usize], &p[b as usize]);
+                p.push(Point3::from(q.coords.normalize()));
+                (p.len() - 1) as u32
+            })
+        };
+        for &[a, b, c] in &f {
+            let ab = m(a, b, &mut p);
+            let bc = m(b, c, &mut p);
+            let ca = m(c, a, &mut p);
+            nf.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        f = nf;
+    }
+    for q in &mut p {
+        q.coords *= r;
+    }
+    TriMesh::new(p, f).unwrap()
+}
+
+/// n×n-cell grid in the plane z = 0 spanning [0, n·h]², normals +z.
+fn grid(n: u32, h: f64) -> TriMesh {
+    let mut p = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            p.push(Point3::new(i as f64 * h, j as f64 * h, 0.0));
+        }
+    }
+    let id = |i: u32, j: u32| j * (n + 1) + i;
+    let mut f = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            f.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            f.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    TriMesh::new(p, f).unwrap()
+}
+
+/// Checks that every directed edge occurs once and its reverse once (closed, consistently
+/// oriented, edge-manifold), that every vertex fan is a single cycle (vertex-manifold), and
+/// returns the Euler characteristic V - E + F over the referenced vertices.
+fn assert_closed_manifold(m: &TriMesh) -> i64 {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in m.triangles() {
+        assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "degenerate triangle {t:?}");
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    for (&(a, b), &c) in &directed {
+        assert_eq!(c, 1, "directed edge {a}->{b} used {c} times");
+        assert_eq!(directed.get(&(b, a)), Some(&1), "edge {a}-{b} is a boundary");
+    }
+    // Fans: next-of map per vertex must form one cycle.
+    let mut fan: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
+    for t in m.triangles() {
+        for k in 0..3 {
+            fan.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
+        }
+    }
+    for (v, f) in &fan {
+        let next: HashMap<u32, u32> = f.iter().map(|&(a, b)| (a, b)).collect();
+        let start = f[0].0;
+        let mut cur = start;
+        let mut steps = 0;
+        loop {
+            cur = next[&cur];
+            steps += 1;
+            if cur == start || steps > f.len() {
+                break;
+            }
+        }
+        assert_eq!(steps, f.len(), "vertex {v} has several fans");
+    }
+    fan.len() as i64 - (directed.len() / 2) as i64 + m.n_triangles() as i64
+}
+
+#[test]
+fn icosphere_decimates_to_exact_count_closed_manifold_unflipped() {
+    let r = 10.0;
+    let input = icosphere(r, 5); // 20480 triangles
+    assert_eq!(input.n_triangles(), 20480);
+    let (out, rep) = decimate(&input, &DecimateOptions::to_triangles(2000)).unwrap();
+    assert_eq!(out.n_triangles(), 2000);
+    assert_eq!(rep.triangles_out, 2000);
+    assert!(rep.target_reached);
+    assert_eq!(rep.collapses, (20480 - 2000) / 2);
+    // Genus 0: V - E + F = 2.
+    assert_eq!(assert_closed_manifold(&out), 2);
+    // No flipped triangle: each normal points away from the centre (the sphere's normal at the
+    // centroid), and no vertex leaves the sphere by more than a small fraction of r.
+    for t in 0..out.n_triangles() {
+        let [a, b, c] = out.triangle(t);
+        let n = (b - a).cross(&(c - a)).normalize();
+        let centroid = (a.coords + b.coords + c.coords) / 3.0;
+        assert!(n.dot(&centroid.normalize()) > 0.5, "triangle {t} is flipped or folded");
+    }
+    for p in out.positions() {
+        assert!((p.coords.norm() - r).abs() < 0.02 * r, "vertex off the sphere: |p| = {}", p.coords.norm());
+    }
+    // Volume within 2 % of 4/3 π r³ (a 2000-triangle polyhedron inscribed in the sphere loses
+    // about 0.3 %; quadric placement keeps it close).
+    let v = out.signed_volume();
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    assert!((v - exact).abs() < 0.02 * exact, "volume {v} vs {exact}");
+}
+
+#[test]
+fn ratio_target_and_option_errors() {
+    let input = icosphere(5.0, 3); // 1280 triangles
+    let (out, _) = decimate(&input, &DecimateOptions::to_ratio(0.25)).unwrap();
+    assert_eq!(out.n_triangles(), 320);
+    assert!(decimate(&input, &DecimateOptions::to_ratio(0.0)).is_err());
+    assert!(decimate(&input, &DecimateOptions::to_ratio(f64::NAN)).is_err());
+    let bad = DecimateOptions { max_normal_change_deg: 120.0, ..DecimateOptions::to_triangles(10) };
+    assert!(decimate(&input, &bad).is_err());
+    // A tetrahedron cannot be decimated without losing closedness: nothing happens.
+    let tet = TriMesh::new(
+        vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0), Point3::new(0.0, 0.0, 1.0)],
+        vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    )
+    .unwrap();
+    let (out, rep) = decimate(&tet, &DecimateOptions::to_triangles(0)).unwrap();
+    assert_eq!(out.n_triangles(), 4);
+    assert!(!rep.target_reached);
+}
+
+#[test]
+fn max_error_stops_on_sphere_but_not_on_plane() {
+    let sphere = icosphere(10.0, 3);
+    let opts = DecimateOptions { max_error_mm: Some(1e-9), ..DecimateOptions::to_triangles(10) };
+    let (out, rep) = decimate(&sphere, &opts).unwrap();
+    assert_eq!(out.n_triangles(), sphere.n_triangles());
+    assert_eq!(rep.collapses, 0);
+    // On a plane the interior collapses cost nothing: only the boundary (locked) remains.
+    let g = grid(10, 1.0);
+    let (out, _) = decimate(&g, &opts).unwrap();
+    assert!(out.n_triangles() < g.n_triangles() / 2, "{} triangles left", out.n_triangles());
+}
+
+#[test]
+fn flat_grid_decimates_exactly_planar_with_locked_boundary() {
+    let g = grid(20, 1.0);
+    let (out, rep) = decimate(&g, &DecimateOptions::to_triangles(0)).unwrap();
+    // Planar and same area, exactly (up to round-off of the area sum).
+    for p in out.positions() {
+        assert_eq!(p.z, 0.0);
+    }
+    assert!((out.area() - 400.0).abs() < 1e-9, "area {}", out.area());
+    // Every boundary vertex of the input is still there, unmoved; no interior vertex is left
+    // (an n-gon with 80 boundary vertices needs 78 triangles).
+    let on_boundary = |p: &Point3| p.x == 0.0 || p.x == 20.0 || p.y == 0.0 || p.y == 20.0;
+    assert_eq!(out.positions().iter().filter(|p| on_boundary(p)).count(), 80);
+    assert_eq!(out.n_vertices(), 80, "{rep:?}");
+    assert_eq!(out.n_triangles(), 78);
+    for t in 0..out.n_triangles() {
+        assert!(out.face_normal_scaled(t).z > 0.0, "triangle {t} flipped");
+    }
+}
+
+#[test]
+fn flat_grid_with_preserved_boundary_reaches_two_triangles() {
+    let g = grid(8, 1.0);
+    let opts = DecimateOptions {
+        target: DecimateTarget::Triangles(2),
+        boundary: BoundaryPolicy::Preserve,
+        ..DecimateOptions::to_triangles(2)
+    };
+    let (out, _) = decimate(&g, &opts).unwrap();
+    assert_eq!(out.n_triangles(), 2);
+    assert!((out.area() - 64.0).abs() < 1e-9, "area {}", out.area());
+    // The four corners survive (to round-off of the quadric solve: 1e-12 mm).
+    let corners: Vec<(f64, f64)> = out.positions().iter().map(|p| (p.x, p.y)).collect();
+    assert_eq!(corners.len(), 4);
+    for e in [(0.0, 0.0), (0.0, 8.0), (8.0, 0.0), (8.0, 8.0)] {
+        let found = corners.iter().any(|c| (c.0 - e.0).abs() < 1e-12 && (c.1 - e.1).abs() < 1e-12);
+        assert!(found, "corner {e:?} missing from {corners:?}");
+    }
+    for p in out.positions() {
+        assert_eq!(p.z, 0.0);
+    }
+}
+
+#[test]
+fn result_is_independent_of_thread_count() {
+    let input = icosphere(10.0, 5);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| decimate(&input, &DecimateOptions::to_triangles(1000)).unwrap().0)
+    };
+    assert_eq!(run(1), run(3));
+}
