@@ -360,12 +360,10 @@ pub fn read_dicom_series(
                 format!("no DICOM image in the folder ({} files)", files.len()),
             ))
         }
-        (Some(uid), _) => by_series.remove(uid).ok_or_else(|| DicomError::SeveralSeries {
-            path: dir.to_path_buf(),
-            series: by_series
-                .iter()
-                .map(|(u, v)| format!("{u} ({} files); {uid} not found", v.len()))
-                .collect(),
+        (Some(uid), _) => by_series.remove(uid).ok_or_else(|| {
+            let list: Vec<String> =
+                by_series.iter().map(|(u, v)| format!("{u} ({} files)", v.len())).collect();
+            DicomError::format(dir, format!("no series {uid}; the folder holds: {}", list.join("; ")))
         })?,
         (None, 1) => by_series.into_values().next().unwrap_or_default(),
         (None, _) => {

@@ -95,11 +95,14 @@ fn polygonise(cells: usize) -> TriMesh {
                         let (x, y, z) = corner(c);
                         nalgebra::Vector3::new(at(x), at(y), at(z))
                     };
-                    let mean = |cs: &[usize]| cs.iter().map(|&c| cpos(c)).sum::<nalgebra::Vector3<f64>>() / cs.len() as f64;
+                    let mean = |cs: &[usize]| {
+                        cs.iter().map(|&c| cpos(c)).sum::<nalgebra::Vector3<f64>>() / cs.len() as f64
+                    };
                     let out_dir = mean(&outside) - mean(&inside);
                     let emit = |t: [u32; 3], pos: &Vec<Point3>, tris: &mut Vec<[u32; 3]>| {
                         let [a, b, c] = t;
-                        let nrm = (pos[b as usize] - pos[a as usize]).cross(&(pos[c as usize] - pos[a as usize]));
+                        let nrm =
+                            (pos[b as usize] - pos[a as usize]).cross(&(pos[c as usize] - pos[a as usize]));
                         if nrm.dot(&out_dir) >= 0.0 {
                             tris.push([a, b, c]);
                         } else {
@@ -108,14 +111,20 @@ fn polygonise(cells: usize) -> TriMesh {
                     };
                     match (inside.len(), outside.len()) {
                         (1, 3) | (3, 1) => {
-                            let (s, o) = if inside.len() == 1 { (inside[0], &outside) } else { (outside[0], &inside) };
+                            let (s, o) =
+                                if inside.len() == 1 { (inside[0], &outside) } else { (outside[0], &inside) };
                             let t = [vid(s, o[0], &mut pos), vid(s, o[1], &mut pos), vid(s, o[2], &mut pos)];
                             emit(t, &pos, &mut tris);
                         }
                         _ => {
                             let (a, b) = (inside[0], inside[1]);
                             let (c, d) = (outside[0], outside[1]);
-                            let q = [vid(a, c, &mut pos), vid(a, d, &mut pos), vid(b, d, &mut pos), vid(b, c, &mut pos)];
+                            let q = [
+                                vid(a, c, &mut pos),
+                                vid(a, d, &mut pos),
+                                vid(b, d, &mut pos),
+                                vid(b, c, &mut pos),
+                            ];
                             emit([q[0], q[1], q[2]], &pos, &mut tris);
                             emit([q[0], q[2], q[3]], &pos, &mut tris);
                         }

@@ -26,6 +26,7 @@
 
 use std::fmt;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::components::{connected_components, Components};
@@ -92,6 +93,22 @@ pub struct Stats {
 }
 
 impl Stats {
+    /// Merges partial statistics (in the given order, for a deterministic mean).
+    fn merge(parts: &[Stats]) -> Stats {
+        let (mut min, mut max, mut sum, mut count) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+        for p in parts.iter().filter(|p| p.count > 0) {
+            min = min.min(p.min);
+            max = max.max(p.max);
+            sum += p.mean * p.count as f64;
+            count += p.count;
+        }
+        if count == 0 {
+            Stats { min: 0.0, max: 0.0, mean: 0.0, count }
+        } else {
+            Stats { min, max, mean: sum / count as f64, count }
+        }
+    }
+
     fn from_iter<I: Iterator<Item = f64>>(it: I) -> Stats {
         let (mut min, mut max, mut sum, mut count) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
         for x in it {
@@ -437,28 +454,32 @@ pub fn check_with(
     let nc = comps.len();
     let centre = mesh.bounding_box().map_or(Point3::origin(), |b| b.center());
 
-    // Per-triangle figures.
+    // Per-triangle figures, computed in parallel and summed in triangle order (deterministic).
+    let per_tri: Vec<(f64, f64, bool)> = (0..nt)
+        .into_par_iter()
+        .map(|t| {
+            let [a, b, c] = mesh.triangle(t);
+            let ar = 0.5 * (b - a).cross(&(c - a)).norm();
+            let v = (a - centre).dot(&(b - centre).cross(&(c - centre))) / 6.0;
+            (ar, v, is_degenerate_triangle(mesh, t))
+        })
+        .collect();
     let mut c_area = vec![0.0; nc];
     let mut c_vol = vec![0.0; nc];
     let mut area = 0.0;
     let mut vol = 0.0;
     let mut degenerate = 0usize;
-    for t in 0..nt {
-        let [a, b, c] = mesh.triangle(t);
-        let n = (b - a).cross(&(c - a));
-        let ar = 0.5 * n.norm();
-        let v = (a - centre).dot(&(b - centre).cross(&(c - centre))) / 6.0;
+    for (t, &(ar, v, deg)) in per_tri.iter().enumerate() {
         area += ar;
         vol += v;
-        if is_degenerate_triangle(mesh, t) {
-            degenerate += 1;
-        }
+        degenerate += deg as usize;
         let ci = comps.per_triangle[t];
         if ci != NONE {
             c_area[ci as usize] += ar;
             c_vol[ci as usize] += v;
         }
     }
+    drop(per_tri);
     let duplicate_triangles = duplicate_triangle_flags_with(mesh, topo).iter().filter(|&&d| d).count();
 
     // Edges.
@@ -477,7 +498,7 @@ pub fn check_with(
             non_manifold_edges += 1;
             c_bad[ci] = true;
         }
-        if topo.is_inconsistent(mesh, e) {
+        if topo.is_inconsistent(e) {
             inconsistent_edges += 1;
             c_bad[ci] = true;
         }
@@ -539,6 +560,11 @@ pub fn check_with(
     }
     // A vertex shared by two components (touching at a point) has one fan in each: non-manifold.
     let non_manifold_vertices = fans.iter().filter(|&&f| f > 1).count();
+    for tri in tris {
+        for &v in tri {
+            used[v as usize] = true;
+        }
+    }
     let unreferenced_vertices = used.iter().filter(|&&u| !u).count();
 
     // Boundary loops per component.
@@ -593,18 +619,27 @@ pub fn check_with(
 
     let edge_length =
         Stats::from_iter(topo.edges().iter().map(|&[a, b]| (pos[a as usize] - pos[b as usize]).norm()));
-    let angle_deg = Stats::from_iter(tris.iter().flat_map(|tri| {
-        let p = [pos[tri[0] as usize], pos[tri[1] as usize], pos[tri[2] as usize]];
-        let mut out = [f64::NAN; 3];
-        for i in 0..3 {
-            let u = p[(i + 1) % 3] - p[i];
-            let v = p[(i + 2) % 3] - p[i];
-            if u.norm_squared() > 0.0 && v.norm_squared() > 0.0 {
-                out[i] = u.cross(&v).norm().atan2(u.dot(&v)).to_degrees();
-            }
-        }
-        out.into_iter().filter(|x| !x.is_nan())
-    }));
+    // Angles in fixed-size chunks, in parallel; the partial statistics are merged in chunk order so
+    // the mean does not depend on the thread count.
+    const CHUNK: usize = 1 << 14;
+    let partial: Vec<Stats> = tris
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            Stats::from_iter(chunk.iter().flat_map(|tri| {
+                let p = [pos[tri[0] as usize], pos[tri[1] as usize], pos[tri[2] as usize]];
+                let mut out = [f64::NAN; 3];
+                for i in 0..3 {
+                    let u = p[(i + 1) % 3] - p[i];
+                    let v = p[(i + 2) % 3] - p[i];
+                    if u.norm_squared() > 0.0 && v.norm_squared() > 0.0 {
+                        out[i] = u.cross(&v).norm().atan2(u.dot(&v)).to_degrees();
+                    }
+                }
+                out.into_iter().filter(|x| !x.is_nan())
+            }))
+        })
+        .collect();
+    let angle_deg = Stats::merge(&partial);
 
     let self_intersections = match opts.self_intersections {
         SelfIntersectionMode::Check => find_self_intersections(mesh, opts.max_intersection_pairs),

@@ -32,7 +32,7 @@ use crate::smooth::BoundaryPolicy;
 use crate::{MeshError, TriMesh};
 use jawcad_core::{tol, Point3};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering::Relaxed};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering::Relaxed};
 
 /// How far to decimate.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -107,6 +107,8 @@ pub struct DecimateReport {
 
 const BOUNDARY: u8 = 1;
 const LOCKED: u8 = 2;
+/// Bit of the packed vertex state: took part in a collapse during the current pass.
+const PLOCK: u32 = 1 << 8;
 /// Weight of the boundary-constraint planes relative to face area (per unit edge length²):
 /// Garland & Heckbert suggest a large penalty so the boundary moves little.
 const BOUNDARY_WEIGHT: f64 = 10.0;
@@ -115,10 +117,11 @@ const MAX_FAN: usize = 96;
 /// Passes with fewer candidates than this run serially in global cost order.
 const MIN_PARALLEL_CANDIDATES: usize = 20_000;
 /// Spatial blocks per axis for the visiting order of collapses.
-const BLOCKS_PER_AXIS: usize = 16;
+const BLOCKS_PER_AXIS: usize = 32;
 /// Blocks per axis of one parallel region (so 4³ = 64 regions).
-const RBLOCKS: usize = 4;
-const N_REGIONS: usize = (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS);
+const RBLOCKS: usize = 8;
+const N_REGIONS: usize =
+    (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS);
 
 /// A symmetric 4×4 quadric `[A b; bᵀ c]` stored as its 10 distinct entries, plus the weight
 /// (area) accumulated into it.
@@ -186,7 +189,9 @@ impl Quadric {
         let det = a00 * c00 + a01 * c01 + a02 * c02;
         let fro2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12);
         let fro3 = fro2 * fro2.sqrt();
-        if !(det.abs() > tol::QEM_SINGULAR_REL * fro3) {
+        // Written so that a NaN determinant also counts as singular.
+        let regular = det.abs() > tol::QEM_SINGULAR_REL * fro3;
+        if !regular {
             return None;
         }
         let c11 = a00 * a22 - a02 * a02;
@@ -328,12 +333,11 @@ struct State {
     pos: Vec<AtomicU64>,
     /// Vertex quadrics; merged between passes only (a pass never reads a vertex it changed).
     quad: Vec<Quadric>,
-    flags: Vec<AtomicU8>,
-    valence: Vec<AtomicU32>,
+    /// Packed per-vertex state, one word so a collapse loads it with one cache miss: flags in
+    /// bits 0–7, the pass lock in bit 8, the valence in bits 16–31.
+    vs: Vec<AtomicU32>,
     /// Within a pass: the vertex each vertex was collapsed into (itself when not collapsed).
     remap: Vec<AtomicU32>,
-    /// Within a pass: whether the vertex took part in a collapse.
-    plock: Vec<AtomicBool>,
 }
 
 impl State {
@@ -350,14 +354,24 @@ impl State {
     #[inline]
     fn set_pos(&self, v: u32, p: [f64; 3]) {
         let i = 3 * v as usize;
-        for k in 0..3 {
-            self.pos[i + k].store(p[k].to_bits(), Relaxed);
+        for (slot, c) in self.pos[i..i + 3].iter().zip(p) {
+            slot.store(c.to_bits(), Relaxed);
         }
     }
 
     #[inline]
     fn flags(&self, v: u32) -> u8 {
-        self.flags[v as usize].load(Relaxed)
+        (self.vs[v as usize].load(Relaxed) & 0xff) as u8
+    }
+
+    #[inline]
+    fn valence(&self, v: u32) -> u32 {
+        self.vs[v as usize].load(Relaxed) >> 16
+    }
+
+    #[inline]
+    fn locked_in_pass(&self, v: u32) -> bool {
+        self.vs[v as usize].load(Relaxed) & PLOCK != 0
     }
 
     #[inline]
@@ -443,7 +457,7 @@ fn greedy(
         let cbits = if blocked { (((key >> 32) & 0xffff) as u32) << 16 } else { (key >> 32) as u32 };
         let slot = (key & 0xffff_ffff) as usize;
         let (a, b) = (inc.own[slot], inc.fan[slot][0]);
-        if st.plock[a as usize].load(Relaxed) || st.plock[b as usize].load(Relaxed) {
+        if st.locked_in_pass(a) || st.locked_in_pass(b) {
             continue;
         }
         match try_collapse(st, inc, a, b, cos_min, region, need - out.removed) {
@@ -468,10 +482,7 @@ fn cost_bits(c: f64) -> u32 {
 }
 
 /// Decimates `mesh` by quadric edge collapses (see the module docs) to the target of `opts`.
-pub fn decimate(
-    mesh: &TriMesh,
-    opts: &DecimateOptions,
-) -> Result<(TriMesh, DecimateReport), MeshError> {
+pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, DecimateReport), MeshError> {
     let t_in = mesh.n_triangles();
     let target = match opts.target {
         DecimateTarget::Triangles(n) => n,
@@ -509,8 +520,8 @@ pub fn decimate(
         .with_min_len(4096)
         .map(|p| [p.x - center.x, p.y - center.y, p.z - center.z])
         .collect();
-    // Spatial block of each vertex on a 16³ grid over the bounding box, numbered region-major:
-    // 4×4×4 regions of 4×4×4 blocks each, so that a region's blocks are contiguous.
+    // Spatial block of each vertex on a 32³ grid over the bounding box, numbered region-major:
+    // 4×4×4 regions of 8×8×8 blocks each, so that a region's blocks are contiguous.
     let vblock0: Vec<u16> = {
         let bb = mesh.bounding_box();
         let (lo, ext) = bb
@@ -641,14 +652,13 @@ pub fn decimate(
     if std::env::var_os("JAWCAD_TRACE").is_some() {
         eprintln!("setup: inc {:.3} total {:.3}", t_inc0, t00.elapsed().as_secs_f64());
     }
-    let vregion: Vec<u8> = vblock.par_iter().map(|&b| (b as usize / (RBLOCKS * RBLOCKS * RBLOCKS)) as u8).collect();
+    let vregion: Vec<u8> =
+        vblock.par_iter().map(|&b| (b as usize / (RBLOCKS * RBLOCKS * RBLOCKS)) as u8).collect();
     let st = State {
         pos: pos.iter().flatten().map(|c| AtomicU64::new(c.to_bits())).collect(),
         quad,
-        flags: flags.iter().map(|&f| AtomicU8::new(f)).collect(),
-        valence: valence.into_iter().map(AtomicU32::new).collect(),
+        vs: flags.iter().zip(&valence).map(|(&f, &v)| AtomicU32::new(f as u32 | v.min(0xffff) << 16)).collect(),
         remap: (0..n as u32).map(AtomicU32::new).collect(),
-        plock: (0..n).map(|_| AtomicBool::new(false)).collect(),
     };
     drop(pos);
     let mut st = st;
@@ -796,7 +806,12 @@ pub fn decimate(
             let nseams = seams.len();
             runs.push(greedy(&st, &inc, &seams, false, None, left, cos_min));
             if std::env::var_os("JAWCAD_TRACE").is_some() {
-                eprintln!("  seams {} in {:.3} s, seam collapses {}", nseams, ts.elapsed().as_secs_f64(), runs.last().map(|r| r.merges.len()).unwrap_or(0));
+                eprintln!(
+                    "  seams {} in {:.3} s, seam collapses {}",
+                    nseams,
+                    ts.elapsed().as_secs_f64(),
+                    runs.last().map(|r| r.merges.len()).unwrap_or(0)
+                );
             }
             runs
         } else {
@@ -834,8 +849,8 @@ pub fn decimate(
         for r in &runs {
             for &(a, b) in &r.merges {
                 st.remap[a as usize].store(a, Relaxed);
-                st.plock[a as usize].store(false, Relaxed);
-                st.plock[b as usize].store(false, Relaxed);
+                st.vs[a as usize].fetch_and(!PLOCK, Relaxed);
+                st.vs[b as usize].fetch_and(!PLOCK, Relaxed);
             }
         }
         if std::env::var_os("JAWCAD_TRACE").is_some() {
@@ -851,9 +866,9 @@ pub fn decimate(
         }
     }
     let mut out_pos = Vec::new();
-    for v in 0..n {
-        if used[v] == 0 {
-            used[v] = out_pos.len() as u32;
+    for (v, u) in used.iter_mut().enumerate() {
+        if *u == 0 {
+            *u = out_pos.len() as u32;
             let p = st.pos(v as u32);
             out_pos.push(Point3::new(p[0] + center.x, p[1] + center.y, p[2] + center.z));
         }
@@ -940,8 +955,8 @@ fn try_collapse(
             continue;
         }
         for (j, x) in [ring[i].0, ring[i].1].into_iter().enumerate() {
-            let seen_before = ring[..i].iter().any(|r| r.2 == 0 && (r.0 == x || r.1 == x))
-                || (j == 1 && ring[i].0 == x);
+            let seen_before =
+                ring[..i].iter().any(|r| r.2 == 0 && (r.0 == x || r.1 == x)) || (j == 1 && ring[i].0 == x);
             if seen_before {
                 continue;
             }
@@ -968,12 +983,12 @@ fn try_collapse(
             continue;
         }
         let min = if fc & BOUNDARY != 0 { 3 } else { 4 };
-        if st.valence[c as usize].load(Relaxed) < min {
+        if st.valence(c) < min {
             return Err(Reject::Topology);
         }
     }
-    let va = st.valence[a as usize].load(Relaxed) as usize;
-    let vb = st.valence[b as usize].load(Relaxed) as usize;
+    let va = st.valence(a) as usize;
+    let vb = st.valence(b) as usize;
     let new_val = (va + vb).saturating_sub(2 + nopp);
     if new_val < 3 {
         return Err(Reject::Topology);
@@ -1006,23 +1021,25 @@ fn try_collapse(
         // A degenerate old triangle has no normal of its own: compare with the fans' normal.
         let reference = if tol::is_degenerate_area(l0, lmax0) { nsum } else { n0 };
         let lr = dot(reference, reference).sqrt();
-        if !(dot(n1, reference) > cos_min * l1 * lr) {
+        // Written so that NaN counts as a turn too far.
+        let turns_ok = dot(n1, reference) > cos_min * l1 * lr;
+        if !turns_ok {
             return Err(Reject::Flip);
         }
     }
     // Commit.
     st.set_pos(b, p);
     let fa = st.flags(a);
-    st.flags[b as usize].fetch_or(fa & BOUNDARY, Relaxed);
-    st.valence[b as usize].store(new_val as u32, Relaxed);
+    let wb = st.vs[b as usize].load(Relaxed);
+    let wb = (wb & 0xffff) | (fa & BOUNDARY) as u32 | PLOCK | (new_val.min(0xffff) as u32) << 16;
+    st.vs[b as usize].store(wb, Relaxed);
     for &c in &opp[..nopp] {
         if st.flags(c) & LOCKED == 0 {
-            st.valence[c as usize].fetch_sub(1, Relaxed);
+            st.vs[c as usize].fetch_sub(1 << 16, Relaxed);
         }
     }
     st.remap[a as usize].store(b, Relaxed);
-    st.plock[a as usize].store(true, Relaxed);
-    st.plock[b as usize].store(true, Relaxed);
+    st.vs[a as usize].fetch_or(PLOCK, Relaxed);
     Ok(nopp)
 }
 

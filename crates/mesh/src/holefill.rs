@@ -5,7 +5,11 @@
 //!    1995), minimising lexicographically the largest dihedral angle between adjacent triangles
 //!    (the mesh triangles beside the hole included), then the total area. O(n³) in the number of
 //!    boundary vertices `n`; diagonals that already exist as mesh edges are forbidden, so the patch
-//!    never creates a non-manifold edge.
+//!    never creates a non-manifold edge. Each triangle of the result is tested with exact
+//!    predicates (Shewchuk 1997, via [`crate::selfintersect`]) against the mesh triangles around
+//!    the hole; one that cuts them (a crumpled scan rim) is banned and the programme re-run, up to
+//!    8 times, after which the hole is refused rather than filled with a self-intersecting patch.
+//!    (Only the coarse triangulation is tested, against the triangles that touch the boundary.)
 //! 2. **Refinement** to the surrounding edge density: a patch triangle is split at its centroid when
 //!    `α · |c − v|` exceeds both the centroid's and each corner's scale `σ` (a vertex's mean incident
 //!    edge length in the mesh; new vertices inherit the mean of their triangle), with Liepa's
@@ -25,9 +29,10 @@ use std::collections::{HashMap, HashSet};
 
 use serde::Serialize;
 
+use crate::selfintersect::triangles_intersect;
 use crate::topology::NONE;
 use crate::{MeshError, TriMesh};
-use jawcad_core::{tol, Point3, Vector3};
+use jawcad_core::{tol, Aabb, Point3, Vector3};
 
 /// How the new vertices of a patch are placed after refinement.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -214,6 +219,8 @@ struct Around {
     ring: Vec<Vec<u32>>,
     /// Mesh edges between non-consecutive loop vertices (local pairs, smaller first).
     forbidden: HashSet<(u32, u32)>,
+    /// Mesh triangles using a loop vertex (increasing), which the patch must not cut.
+    ring_tris: Vec<u32>,
 }
 
 fn gather<'a>(
@@ -239,7 +246,9 @@ fn gather<'a>(
     let mut bwd: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut ring: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut forbidden = HashSet::new();
+    let mut ring_tris: Vec<u32> = Vec::new();
     for (i, &v) in boundary_loop.iter().enumerate() {
+        ring_tris.extend_from_slice(incident(v));
         for &t in incident(v) {
             let tri = tris[t as usize];
             if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
@@ -306,7 +315,9 @@ fn gather<'a>(
             pos[third as usize]
         })
         .collect();
-    Ok(Around { lp, opposite, beside0: beside[0], ring, forbidden })
+    ring_tris.sort_unstable();
+    ring_tris.dedup();
+    Ok(Around { lp, opposite, beside0: beside[0], ring, forbidden, ring_tris })
 }
 
 /// Computes the patch for one hole; `incident(v)` lists the mesh triangles using vertex `v`.
@@ -332,12 +343,36 @@ pub(crate) fn build_patch<'a>(
     let around = gather(mesh, boundary_loop, incident)?;
     let pos = mesh.positions();
     let bpos: Vec<Point3> = around.lp.iter().map(|&v| pos[v as usize]).collect();
-    let coarse = triangulate(&bpos, &around.opposite, &around.forbidden).ok_or_else(|| {
-        MeshError::Unsupported(format!(
-            "hole at vertex {} cannot be triangulated without duplicating existing mesh edges",
-            around.lp[0]
-        ))
-    })?;
+    // Triangulate; a triangle that cuts the surrounding surface (scans often have crumpled rims) is
+    // banned and the triangulation redone, a few times at most.
+    const MAX_RETRIES: usize = 8;
+    let mut banned: HashSet<[u32; 3]> = HashSet::new();
+    let mut attempt = 0;
+    let coarse = loop {
+        let coarse = triangulate(&bpos, &around.opposite, &around.forbidden, &banned).ok_or_else(|| {
+            MeshError::Unsupported(format!(
+                "hole at vertex {} cannot be triangulated without duplicating existing mesh edges or \
+                 cutting the surrounding surface",
+                around.lp[0]
+            ))
+        })?;
+        let bad = cutting_triangles(mesh, &around, &coarse);
+        if bad.is_empty() {
+            break coarse;
+        }
+        attempt += 1;
+        if attempt > MAX_RETRIES {
+            return Err(MeshError::Unsupported(format!(
+                "hole at vertex {}: every triangulation tried cuts the surrounding surface",
+                around.lp[0]
+            )));
+        }
+        for t in bad {
+            let mut k = t;
+            k.sort_unstable();
+            banned.insert(k);
+        }
+    };
     let mut pm = PatchMesh::new(bpos.clone(), coarse, around.forbidden.clone());
     if opts.refinement == Refinement::SurroundingDensity {
         // σ of a boundary vertex: mean length of its mesh edges.
@@ -383,6 +418,36 @@ pub(crate) fn build_patch<'a>(
 fn tri_normal(p: &[Point3], t: [u32; 3]) -> Vector3 {
     let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
     (b - a).cross(&(c - a))
+}
+
+/// The coarse patch triangles (local indices) that intersect a mesh triangle around the hole,
+/// decided exactly by [`crate::selfintersect`]'s predicate (shared corners do not count).
+fn cutting_triangles(mesh: &TriMesh, around: &Around, coarse: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let pos = mesh.positions();
+    let ring: Vec<([Point3; 3], [u32; 3], Aabb)> = around
+        .ring_tris
+        .iter()
+        .filter(|&&t| !crate::check::is_degenerate_triangle(mesh, t as usize))
+        .map(|&t| {
+            let c = mesh.triangle(t as usize);
+            (c, mesh.triangles()[t as usize], Aabb::from_points(c).unwrap_or(Aabb::EMPTY))
+        })
+        .collect();
+    let mut bad = Vec::new();
+    for t in coarse {
+        let g = t.map(|v| around.lp[v as usize]);
+        let c = g.map(|v| pos[v as usize]);
+        let lmax2 =
+            (c[1] - c[0]).norm_squared().max((c[2] - c[1]).norm_squared()).max((c[0] - c[2]).norm_squared());
+        if tol::is_degenerate_area((c[1] - c[0]).cross(&(c[2] - c[0])).norm(), lmax2) {
+            continue;
+        }
+        let bb = Aabb::from_points(c).unwrap_or(Aabb::EMPTY);
+        if ring.iter().any(|(q, iq, qb)| bb.intersects(qb) && triangles_intersect(&c, &g, q, iq)) {
+            bad.push(*t);
+        }
+    }
+    bad
 }
 
 /// Cosine of the angle between two unit (or zero) normals; −1 (180°, the worst) when either is zero.
@@ -439,7 +504,12 @@ impl Cell {
 /// Triangulates the polygon `p` (oriented so that `p[i] -> p[i + 1]` are mesh half-edges, with the
 /// mesh triangle beside edge `i` having third vertex `opp[i]`). Returns local triangles oriented
 /// against the polygon, or `None` when every triangulation needs a forbidden diagonal.
-fn triangulate(p: &[Point3], opp: &[Point3], forbidden: &HashSet<(u32, u32)>) -> Option<Vec<[u32; 3]>> {
+fn triangulate(
+    p: &[Point3],
+    opp: &[Point3],
+    forbidden: &HashSet<(u32, u32)>,
+    banned: &HashSet<[u32; 3]>,
+) -> Option<Vec<[u32; 3]>> {
     let n = p.len();
     // Unit mesh-side normals of the loop edges (the mesh triangle traverses p[i] -> p[i+1] -> opp[i]).
     let edge_normal: Vec<Vector3> =
@@ -479,6 +549,9 @@ fn triangulate(p: &[Point3], opp: &[Point3], forbidden: &HashSet<(u32, u32)>) ->
                 let area = cl.area + cr.area + 0.5 * twice_area;
                 if cl.cos.min(cr.cos) < best.cos - tol::DIHEDRAL_COS_TIE {
                     continue; // its largest angle is already worse than the best's
+                }
+                if !banned.is_empty() && banned.contains(&[i as u32, m as u32, k as u32]) {
+                    continue;
                 }
                 let ntu = if twice_area > 0.0 { nt / twice_area } else { Vector3::zeros() };
                 // Neighbours across (i, m) and (m, k): the mesh triangle or the sub-solution's.

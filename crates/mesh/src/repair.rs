@@ -283,14 +283,15 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
     }
 
     // 6. Holes.
-    fill_holes(&mut m, opts, &mut rep);
+    // The topology is reused when filling changed nothing.
+    let topo = fill_holes(&mut m, opts, &mut rep).unwrap_or_else(|| EdgeTopology::new(&m));
+    // Turning whole closed, consistent components outward changes no edge's consistency.
+    rep.inconsistent_edges_left = topo.inconsistent_edges().len();
 
     // 7. Outward.
     if opts.orient == OrientMode::Outward {
-        rep.components_turned_outward = orient_outward(&mut m)?;
+        rep.components_turned_outward = orient_outward(&mut m, &topo)?;
     }
-    let topo = EdgeTopology::new(&m);
-    rep.inconsistent_edges_left = topo.inconsistent_edges(&m).len();
     m.remove_unreferenced_vertices();
     rep.output_vertices = m.n_vertices();
     rep.output_triangles = m.n_triangles();
@@ -490,14 +491,13 @@ fn orient_consistently(m: &mut TriMesh) -> Result<usize, MeshError> {
 }
 
 /// Flips each closed, consistently oriented component with negative signed volume.
-fn orient_outward(m: &mut TriMesh) -> Result<usize, MeshError> {
-    let topo = EdgeTopology::new(m);
-    let comps = connected_components(m, &topo);
+fn orient_outward(m: &mut TriMesh, topo: &EdgeTopology) -> Result<usize, MeshError> {
+    let comps = connected_components(m, topo);
     let nc = comps.len();
     let mut closed = vec![true; nc];
     for e in 0..topo.n_edges() {
         let c = comps.per_triangle[topo.edge_triangles(e)[0] as usize] as usize;
-        if topo.face_count(e) != 2 || topo.is_inconsistent(m, e) {
+        if topo.face_count(e) != 2 || topo.is_inconsistent(e) {
             closed[c] = false;
         }
     }
@@ -524,12 +524,13 @@ fn orient_outward(m: &mut TriMesh) -> Result<usize, MeshError> {
     Ok(n)
 }
 
-/// Fills the holes up to the diameter limit; records filled and open holes.
-fn fill_holes(m: &mut TriMesh, opts: &RepairOptions, rep: &mut RepairReport) {
+/// Fills the holes up to the diameter limit; records filled and open holes. Returns the topology it
+/// built when it left the mesh unchanged.
+fn fill_holes(m: &mut TriMesh, opts: &RepairOptions, rep: &mut RepairReport) -> Option<EdgeTopology> {
     let topo = EdgeTopology::new(m);
     let loops = topo.boundary_loops(m);
     if loops.loops.is_empty() {
-        return;
+        return Some(topo);
     }
     // Vertex -> triangles (CSR), for the patches' surroundings.
     let nv = m.n_vertices();
@@ -589,5 +590,9 @@ fn fill_holes(m: &mut TriMesh, opts: &RepairOptions, rep: &mut RepairReport) {
             Err(e) => rep.holes_left_open.push(open(e.to_string())),
         }
     }
+    if patches.is_empty() {
+        return Some(topo);
+    }
     apply_patches(m, patches);
+    None
 }

@@ -87,10 +87,7 @@ pub fn taubin_smooth(mesh: &TriMesh, opts: &TaubinOptions) -> Result<TriMesh, Me
 }
 
 /// Taubin-smooths `mesh` in place; returns what was done.
-pub fn taubin_smooth_in_place(
-    mesh: &mut TriMesh,
-    opts: &TaubinOptions,
-) -> Result<TaubinReport, MeshError> {
+pub fn taubin_smooth_in_place(mesh: &mut TriMesh, opts: &TaubinOptions) -> Result<TaubinReport, MeshError> {
     if !(opts.lambda > 0.0 && opts.lambda <= 1.0) {
         return Err(MeshError::Unsupported(format!(
             "taubin smoothing: lambda must be in (0, 1], got {}",
@@ -120,7 +117,7 @@ pub fn taubin_smooth_in_place(
     for v in 0..n {
         let (ns, ms) = nb.of(v);
         let nonmanifold = ms.iter().any(|&m| m > 2);
-        let boundary = ms.iter().any(|&m| m == 1);
+        let boundary = ms.contains(&1);
         if ns.is_empty() || nonmanifold || (boundary && opts.boundary == BoundaryPolicy::Locked) {
             fixed += 1;
         } else if boundary {

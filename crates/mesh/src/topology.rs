@@ -31,6 +31,8 @@ pub struct EdgeTopology {
     edge_tris: Vec<u32>,
     /// Which edge of the triangle (0, 1 or 2: `tri[i] -> tri[(i + 1) % 3]`) the entry is.
     edge_slot: Vec<u8>,
+    /// Whether the entry's triangle traverses the edge from its smaller to its larger vertex.
+    edge_fwd: Vec<bool>,
     /// Edge id of edge `i` of each triangle, [`NONE`] for triangles with a repeated index.
     tri_edges: Vec<[u32; 3]>,
     /// Number of triangles with a repeated vertex index.
@@ -96,7 +98,7 @@ impl EdgeTopology {
             for i in 0..3 {
                 let (a, b) = (t[i], t[(i + 1) % 3]);
                 let slot = &mut fill[a.min(b) as usize];
-                he[*slot] = ((a.max(b) as u64) << 32) | (i as u64);
+                he[*slot] = ((a.max(b) as u64) << 32) | (((a < b) as u64) << 2) | (i as u64);
                 he_tri[*slot] = ti as u32;
                 *slot += 1;
             }
@@ -120,6 +122,7 @@ impl EdgeTopology {
         let mut face_start = Vec::with_capacity(n_he / 2 + 2);
         let mut edge_tris = Vec::with_capacity(n_he);
         let mut edge_slot = Vec::with_capacity(n_he);
+        let mut edge_fwd = Vec::with_capacity(n_he);
         let mut tri_edges = vec![[NONE; 3]; tris.len()];
         for a in 0..nv {
             let (s, e) = (count[a], count[a + 1]);
@@ -134,13 +137,23 @@ impl EdgeTopology {
                     let slot = (he[j] & 3) as u8;
                     edge_tris.push(t);
                     edge_slot.push(slot);
+                    edge_fwd.push((he[j] >> 2) & 1 == 1);
                     tri_edges[t as usize][slot as usize] = eid;
                     j += 1;
                 }
             }
         }
         face_start.push(edge_tris.len());
-        EdgeTopology { n_vertices: nv, edges, face_start, edge_tris, edge_slot, tri_edges, index_degenerate }
+        EdgeTopology {
+            n_vertices: nv,
+            edges,
+            face_start,
+            edge_tris,
+            edge_slot,
+            edge_fwd,
+            tri_edges,
+            index_degenerate,
+        }
     }
 
     /// Number of vertices of the mesh it was built from.
@@ -181,13 +194,11 @@ impl EdgeTopology {
     }
 
     /// The incident triangles of edge `e`, in increasing triangle order.
-    pub fn edge_faces<'a>(&'a self, mesh: &'a TriMesh, e: usize) -> impl Iterator<Item = EdgeFace> + 'a {
-        let a = self.edges[e][0];
-        (self.face_start[e]..self.face_start[e + 1]).map(move |k| {
-            let t = self.edge_tris[k];
-            let slot = self.edge_slot[k];
-            let forward = mesh.triangles()[t as usize][slot as usize] == a;
-            EdgeFace { triangle: t, slot, forward }
+    pub fn edge_faces(&self, e: usize) -> impl Iterator<Item = EdgeFace> + '_ {
+        (self.face_start[e]..self.face_start[e + 1]).map(move |k| EdgeFace {
+            triangle: self.edge_tris[k],
+            slot: self.edge_slot[k],
+            forward: self.edge_fwd[k],
         })
     }
 
@@ -222,19 +233,19 @@ impl EdgeTopology {
     /// Whether edge `e` is traversed inconsistently by its triangles: for an edge with `k >= 2`
     /// triangles, the numbers traversing it each way differ by more than `k mod 2` (two triangles
     /// running the same way; for a manifold edge, the two triangles disagree on orientation).
-    pub fn is_inconsistent(&self, mesh: &TriMesh, e: usize) -> bool {
-        let k = self.face_count(e);
+    pub fn is_inconsistent(&self, e: usize) -> bool {
+        let (s, t) = (self.face_start[e], self.face_start[e + 1]);
+        let k = t - s;
         if k < 2 {
             return false;
         }
-        let fwd = self.edge_faces(mesh, e).filter(|f| f.forward).count();
-        let bwd = k - fwd;
-        fwd.abs_diff(bwd) > k % 2
+        let fwd = self.edge_fwd[s..t].iter().filter(|&&f| f).count();
+        fwd.abs_diff(k - fwd) > k % 2
     }
 
     /// Ids of the inconsistently oriented edges (see [`EdgeTopology::is_inconsistent`]).
-    pub fn inconsistent_edges(&self, mesh: &TriMesh) -> Vec<u32> {
-        (0..self.edges.len()).filter(|&e| self.is_inconsistent(mesh, e)).map(|e| e as u32).collect()
+    pub fn inconsistent_edges(&self) -> Vec<u32> {
+        (0..self.edges.len()).filter(|&e| self.is_inconsistent(e)).map(|e| e as u32).collect()
     }
 
     /// For each triangle and each of its edges `i`, the triangle across that edge when the edge is
@@ -431,7 +442,7 @@ mod tests {
         assert_eq!(t.n_edges(), 6);
         assert_eq!(t.edges(), &[[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]);
         assert!((0..6).all(|e| t.face_count(e) == 2));
-        assert!(t.inconsistent_edges(&m).is_empty());
+        assert!(t.inconsistent_edges().is_empty());
         assert!(t.boundary_loops(&m).loops.is_empty());
         assert_eq!(t.vertex_fan_counts(&m), vec![1, 1, 1, 1]);
         let nb = t.triangle_neighbors();

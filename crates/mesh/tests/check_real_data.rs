@@ -136,14 +136,23 @@ fn lower_cast_repair_fills_small_holes_and_keeps_the_base_open() {
     };
     let o = RepairOptions { min_component_triangles: 10, max_hole_diameter_mm: 5.0, ..Default::default() };
     let (m, rep) = repair(&s, &o).unwrap();
-    // 3 loose pieces of 6, 3 and 1 triangles go; the 13 small holes of the main piece (0.9–1.7 mm)
-    // are filled, which closes the cast (its plaster base is a closed surface in this scan).
+    // 3 loose pieces of 6, 3 and 1 triangles go. Of the 13 small holes of the main piece
+    // (0.9–1.7 mm), 11 are filled; at 2 (5 and 7 boundary vertices) the scan's rim is crumpled so
+    // that every triangulation would cut the surrounding surface, and they stay open.
     assert_eq!((rep.components_removed, rep.component_triangles_removed), (3, 10));
-    assert_eq!((rep.holes_filled.len(), rep.holes_left_open.len()), (13, 0));
+    assert_eq!((rep.holes_filled.len(), rep.holes_left_open.len()), (11, 2));
     assert!(rep.holes_filled.iter().all(|h| h.diameter_mm < 2.0));
-    let r = check(&m, &opts());
-    assert!(r.closed && r.edge_manifold && r.vertex_manifold && r.consistently_oriented, "{r}");
-    assert_eq!((r.components, r.genus, r.outward), (1, Some(0), Some(true)));
+    assert!(rep.holes_left_open.iter().all(|h| h.reason.contains("cutting the surrounding surface")));
+    let si = CheckOptions { max_intersection_pairs: 5, self_intersections: SelfIntersectionMode::Check };
+    let r = check(&m, &si);
+    assert!(r.edge_manifold && r.vertex_manifold && r.consistently_oriented, "{r}");
+    assert_eq!((r.components, r.boundary_loops), (1, 2));
+    assert_eq!(r.genus, Some(0));
     // Filling adds area only where there were holes: under 0.1 % of the total.
     assert!(r.area_mm2 > 12920.692 && r.area_mm2 < 12920.692 * 1.001, "{}", r.area_mm2);
+    // The patches cut nothing: the scan's own self-intersections are all there is.
+    let unfilled = RepairOptions { max_hole_diameter_mm: 0.0, ..o.clone() };
+    let (base, _) = repair(&s, &unfilled).unwrap();
+    let base_si = check(&base, &si).self_intersections.unwrap().count;
+    assert_eq!(r.self_intersections.unwrap().count, base_si);
 }

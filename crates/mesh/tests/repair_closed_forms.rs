@@ -264,7 +264,10 @@ fn fill_hole_accepts_either_direction_and_rejects_non_boundaries() {
         fill_hole(&mut c, &lp[..2], &HoleFillOptions::default()),
         Err(MeshError::Unsupported(_))
     ));
-    assert!(matches!(fill_hole(&mut c, &[0, 1, u32::MAX], &HoleFillOptions::default()), Err(_)));
+    assert!(matches!(
+        fill_hole(&mut c, &[0, 1, u32::MAX], &HoleFillOptions::default()),
+        Err(MeshError::Unsupported(_))
+    ));
     assert_eq!(c, m);
 }
 

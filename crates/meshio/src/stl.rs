@@ -12,7 +12,7 @@
 //! ASCII round trip is exact.
 //!
 //! A file whose first bytes are `solid` is ASCII only if its second line begins with `facet` or
-//! `endsolid`; otherwise it is binary (many binary exporters start the header with `solid`). In a
+//! `endsolid` (keywords in any case, as some exporters write `SOLID`/`FACET`); otherwise it is binary (many binary exporters start the header with `solid`). In a
 //! binary file the triangle count must agree exactly with the file size, which also refuses a lying
 //! count before anything is allocated.
 
@@ -29,7 +29,7 @@ const RECORD: usize = 50;
 /// Whether these bytes are an ASCII STL (see the module docs for the rule).
 pub fn looks_like_ascii_stl(bytes: &[u8]) -> bool {
     let t = trim_start(bytes);
-    if !t.starts_with(b"solid") {
+    if !starts_with_ci(t, b"solid") {
         return false;
     }
     let Some(nl) = t.iter().position(|&b| b == b'\n' || b == b'\r') else {
@@ -37,7 +37,11 @@ pub fn looks_like_ascii_stl(bytes: &[u8]) -> bool {
         return t.len() < HEADER + 4 && t.iter().all(|b| b.is_ascii_graphic() || *b == b' ' || *b == b'\t');
     };
     let rest = trim_start(&t[nl..]);
-    rest.starts_with(b"facet") || rest.starts_with(b"endsolid")
+    starts_with_ci(rest, b"facet") || starts_with_ci(rest, b"endsolid")
+}
+
+fn starts_with_ci(b: &[u8], word: &[u8]) -> bool {
+    b.len() >= word.len() && b[..word.len()].eq_ignore_ascii_case(word)
 }
 
 fn trim_start(b: &[u8]) -> &[u8] {
@@ -192,7 +196,7 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
     let mut keys: Vec<[u64; 3]> = Vec::new();
     let expect = |t: &mut Tokens, word: &[u8]| -> Result<(), MeshIoError> {
         match t.next_tok() {
-            Some((tok, _)) if tok == word => Ok(()),
+            Some((tok, _)) if tok.eq_ignore_ascii_case(word) => Ok(()),
             Some((tok, line)) => Err(err(
                 line,
                 format!("expected '{}', found {}", String::from_utf8_lossy(word), snippet(tok)),
@@ -220,7 +224,7 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
         match t.next_tok() {
             None if solids > 0 => break,
             None => return Err(err(t.line(), "empty ASCII STL: no 'solid'".into())),
-            Some((tok, _)) if tok == b"solid" => t.skip_line(),
+            Some((tok, _)) if tok.eq_ignore_ascii_case(b"solid") => t.skip_line(),
             Some((tok, line)) => {
                 return Err(err(line, format!("expected 'solid', found {}", snippet(tok))));
             }
@@ -228,8 +232,8 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
         solids += 1;
         loop {
             match t.next_tok() {
-                Some((tok, _)) if tok == b"facet" => {}
-                Some((tok, _)) if tok == b"endsolid" => {
+                Some((tok, _)) if tok.eq_ignore_ascii_case(b"facet") => {}
+                Some((tok, _)) if tok.eq_ignore_ascii_case(b"endsolid") => {
                     t.skip_line();
                     break;
                 }
@@ -255,8 +259,8 @@ pub fn read_stl_ascii(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> 
                 keys.push([key_bits64(x), key_bits64(y), key_bits64(z)]);
             }
             match t.next_tok() {
-                Some((tok, _)) if tok == b"endloop" => {}
-                Some((tok, line)) if tok == b"vertex" => {
+                Some((tok, _)) if tok.eq_ignore_ascii_case(b"endloop") => {}
+                Some((tok, line)) if tok.eq_ignore_ascii_case(b"vertex") => {
                     return Err(err(line, format!("facet starting at line {line0} has more than 3 vertices")))
                 }
                 Some((tok, line)) => {

@@ -166,6 +166,10 @@ facet normal 0 0 1\nouter loop\nvertex 1 -0 0\nvertex {nudged} 1 0\nvertex 0 1 -
     let r = read_mesh_bytes(text.as_bytes(), "t.stl", None).unwrap();
     assert_eq!(r.n_vertices(), 4);
     assert_eq!(r.triangles(), &[[0, 1, 2], [1, 3, 2]]);
+    // Upper-case keywords and CRLF line ends, as some exporters write them.
+    let upper = text.to_ascii_uppercase().replace('\n', "\r\n");
+    let r2 = read_mesh_bytes(upper.as_bytes(), "T.STL", None).unwrap();
+    assert_eq!(r2.triangles(), r.triangles());
 }
 
 #[test]

@@ -6,7 +6,7 @@
 //! the first-molar centres 45 mm apart (adult mandibular intercanine and intermolar widths, Bishara et
 //! al. 1997, *Am J Orthod Dentofacial Orthop* 111:401–409); the upper arch runs 2.8 mm outside it (the
 //! buccal overlap of the upper cusps and the incisal overjet), which puts the upper canine centres
-//! about 32 mm and first-molar centres about 50 mm apart (about 34 and 54 mm at the cusp tips, as
+//! 33 mm and first-molar centres 50.6 mm apart (about 34 and 54 mm at the cusp tips, as
 //! Bishara reports). *Crowns*: superquadrics (elliptical in the occlusal plane, exponent 3 along the
 //! tooth axis) mapped from an icosphere (star-shaped, so closed, manifold and genus 0 by
 //! construction), with the mesiodistal (MD), buccolingual (BL) widths and crown heights of Wheeler's
@@ -717,6 +717,8 @@ pub fn arches(opts: &ArchOptions) -> Result<ArchPair, PhantomError> {
     let lift = Isometry3::translation(0.0, 0.0, INITIAL_LIFT_MM);
     upper.transform(&lift);
     let (gap, contacts) = closing_distance(&upper, &lower);
+    // The arches always overlap in plan view, so a contact exists; keep the lift if none were found.
+    let gap = if gap.is_finite() { gap } else { 0.0 };
     let drop = Isometry3::translation(0.0, 0.0, -gap);
     upper.transform(&drop);
     let dz = INITIAL_LIFT_MM - gap;

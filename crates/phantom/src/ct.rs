@@ -20,7 +20,8 @@
 //! z = superior, mm, origin between the condyle centres); identity direction; the volume's origin is
 //! the centre of voxel (0, 0, 0), the low corner of the mandible's bounding box less `margin_mm`.
 //! Thresholding at +450 HU keeps the cortical shell and the teeth (use [`Teeth::None`] for bone
-//! alone); the shell's outer iso-surface lies within 0.3 voxel of the mandible's zero level set.
+//! alone); the shell's outer iso-surface lies about 0.22 voxel outside the mandible's zero level set
+//! (linear interpolation along grid edges adds up to ±0.35 voxel).
 
 use crate::error::{within, PhantomError};
 use crate::grid::sample_narrow_band;
@@ -85,7 +86,7 @@ impl Default for TissueHu {
 /// Options of the jaw CT phantom.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CtOptions {
-    /// Voxel size along x, y, z (mm). Default 0.5 mm isotropic (about 270 × 215 × 215 voxels).
+    /// Voxel size along x, y, z (mm). Default 0.5 mm isotropic (295 × 235 × 241 voxels).
     pub voxel_mm: [f64; 3],
     /// Standard deviation of the Gaussian noise (HU). Default 20; 0 gives a noiseless volume.
     pub noise_hu: f64,

@@ -7,17 +7,17 @@
 //! adult values from the osteometric literature (Martin & Saller 1957 measurement definitions; see
 //! `docs/phantoms.md` for the sources and the target ranges):
 //!
-//! | measure | phantom (scale 1) | literature range |
+//! | measure | phantom (scale 1, measured by `tests/mandible.rs`) | literature range |
 //! |---|---|---|
-//! | bicondylar width (lateral condylar poles) | ≈ 113 mm | 100–125 mm |
-//! | bigonial width | ≈ 95 mm | 88–104 mm |
-//! | ramus height (condylion–gonion) | ≈ 57 mm | 50–65 mm |
-//! | body height at the first molar | 27 mm | 25–32 mm |
-//! | symphysis height | 32 mm | 28–36 mm |
-//! | body thickness at the first molar | 13 mm | 10–15 mm |
-//! | gonial angle | ≈ 122° | 115–130° |
+//! | bicondylar width (lateral condylar poles) | 112.7 mm | 100–125 mm |
+//! | bigonial width | 96.5 mm | 88–104 mm |
+//! | ramus height (condylion–gonion) | 56.6 mm | 50–65 mm |
+//! | symphysis height (infradentale–menton) | 33.4 mm | 28–36 mm |
+//! | body height at the first molar | 27.1 mm | 25–32 mm |
+//! | body thickness at the first molar | 13.0 mm | 10–15 mm |
+//! | gonial angle (lateral projection, Co–Go–Me; by construction 122° between the posterior and lower borders) | 118° | 115–135° |
 //! | condyle (mediolateral × anteroposterior) | 19 × 9 mm | 15–22 × 7–11 mm |
-//! | sigmoid notch depth | ≈ 13 mm | 10–16 mm |
+//! | sigmoid notch depth | 12.4 mm | 10–16 mm |
 //!
 //! Construction: in a *mandibular-plane frame* (x = patient left, y = posterior, w = up normal to the
 //! lower border, lower border at w = 0, the symphysis' centre line at x = y = 0) the body is a rounded
@@ -25,7 +25,7 @@
 //! `y = k x²` that reaches the gonial angle at `(±44, 70)`; the chin is an ellipsoid blended onto the
 //! symphysis; each ramus is a 2-D polygon (angle, posterior border, condylar neck, sigmoid notch,
 //! coronoid process, anterior border) extruded to a tapering plate with rounded rims, set in a plane
-//! flared 10° from the sagittal plane; the condyle is an ellipsoid on a capsule neck, its long axis
+//! flared 14° from the sagittal plane; the condyle is an ellipsoid on a capsule neck, its long axis
 //! turned 15° so that the medial pole lies posterior. The field is mirror-symmetric in x.
 //!
 //! **Output frame** (the frame of the SDF, the mesh and the landmarks; patient LPS axes): x = patient
@@ -172,7 +172,7 @@ const CHIN_AXES: [f64; 3] = [14.0, 5.5, 9.0];
 const SYMPHYSIS_SHEAR: f64 = 0.325;
 const SHEAR_FADE_X: f64 = 22.0;
 /// Flare of the ramus plane from the sagittal plane (degrees, posterior border lateral).
-const RAMUS_FLARE_DEG: f64 = 10.0;
+const RAMUS_FLARE_DEG: f64 = 14.0;
 /// Ramus outline in its plane (a = posterior along the plane, b = up), before dilation by
 /// RAMUS_ROUND: angle, posterior border, neck, sigmoid notch, coronoid tip, anterior border, body.
 const RAMUS_POLYGON: [[f64; 2]; 9] = [
@@ -193,7 +193,7 @@ const RAMUS_TAPER: f64 = 0.03;
 /// Rim rounding as a fraction of the local half-thickness.
 const RAMUS_RIM: f64 = 0.85;
 /// Condyle centre in the ramus frame (a, b, n) and its semi-axes (mediolateral, AP, vertical).
-const CONDYLE_CENTER: [f64; 3] = [27.0, 44.0, -1.5];
+const CONDYLE_CENTER: [f64; 3] = [27.0, 44.0, -3.5];
 const CONDYLE_AXES: [f64; 3] = [9.5, 4.5, 5.0];
 /// Rotation of the condyle's long axis about the vertical (degrees; medial pole posterior).
 const CONDYLE_TWIST_DEG: f64 = 15.0;
@@ -202,7 +202,7 @@ const NECK_BASE: [f64; 2] = [21.0, 36.0];
 const NECK_RADIUS: f64 = 4.2;
 /// Smooth-union blend radii (mm).
 const BLEND_CHIN: f64 = 4.0;
-const BLEND_RAMUS: f64 = 5.0;
+const BLEND_RAMUS: f64 = 8.0;
 const BLEND_CONDYLE: f64 = 2.5;
 const BLEND_PROCESS: f64 = 3.0;
 /// Arc length (mm, along the body curve from the midline) of the lower first molar's centre: the sum
@@ -210,8 +210,8 @@ const BLEND_PROCESS: f64 = 3.0;
 /// (Wheeler: 5.0 + 5.5 + 7.0 + 7.0 + 7.0 + 11.0 / 2).
 pub(crate) const LOWER_FIRST_MOLAR_ARC_MM: f64 = 37.0;
 
-/// Largest number of grid samples a generator accepts (about 4 GB of f32).
-pub(crate) const MAX_SAMPLES: usize = 1_000_000_000;
+/// Largest number of grid samples a generator accepts (the distance grid is f64: 2.4 GB).
+pub(crate) const MAX_SAMPLES: usize = 300_000_000;
 
 /// The mandible's signed-distance field (mm, negative inside) in the output frame.
 #[derive(Clone, Debug, PartialEq)]

@@ -171,3 +171,29 @@ fn arches_are_deterministic_and_bad_options_are_refused() {
     bad.start_pose.rotation_deg[1] = f64::INFINITY;
     assert!(arches(&bad).is_err());
 }
+
+#[test]
+fn neighbouring_crowns_do_not_intersect() {
+    let p = pair();
+    for (mesh, quadrants) in [(&p.lower, [3u8, 4]), (&upper_at_truth(), [1, 2])] {
+        let crown = |fdi: u8| common::labelled_part(mesh, &format!("tooth_{fdi}")).unwrap();
+        // Pairs along the arch, including the two central incisors across the midline.
+        let mut pairs = vec![(10 * quadrants[0] + 1, 10 * quadrants[1] + 1)];
+        for q in quadrants {
+            for i in 1..7 {
+                pairs.push((10 * q + i, 10 * q + i + 1));
+            }
+        }
+        for (a, b) in pairs {
+            let (ca, cb) = (crown(a), crown(b));
+            let bvh = Bvh::build(&cb);
+            let gap = ca
+                .positions()
+                .iter()
+                .map(|v| bvh.closest_point(v).unwrap().distance())
+                .fold(f64::INFINITY, f64::min);
+            let inside = ca.positions().iter().any(|v| common::inside_by_parity(&cb, v));
+            assert!(!inside && gap > 0.05, "crowns {a} and {b}: gap {gap}, inside {inside}");
+        }
+    }
+}

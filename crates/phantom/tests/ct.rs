@@ -172,6 +172,8 @@ fn noise_is_reproducible_and_options_are_checked() {
     let e = jaw_ct(&CtOptions { voxel_mm: [0.0, 1.0, 1.0], ..o }).unwrap_err();
     assert!(matches!(e, PhantomError::InvalidOption { option: "CtOptions::voxel_mm[0]", .. }));
     assert!(jaw_ct(&CtOptions { noise_hu: -1.0, ..o }).is_err());
+    let e = jaw_ct(&CtOptions { voxel_mm: [0.1; 3], ..o }).unwrap_err();
+    assert!(matches!(e, PhantomError::GridTooLarge { option: "CtOptions::voxel_mm", .. }));
 }
 
 #[test]

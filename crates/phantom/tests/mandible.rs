@@ -147,6 +147,8 @@ fn output_is_deterministic_and_bad_options_are_refused() {
     let e = mandible(&MandibleOptions { scale: f64::NAN, ..Default::default() }).unwrap_err();
     assert!(matches!(e, PhantomError::InvalidOption { option: "MandibleOptions::scale", .. }));
     assert!(e.to_string().contains("scale"));
+    let e = mandible(&MandibleOptions { resolution_mm: 0.05, ..Default::default() }).unwrap_err();
+    assert!(matches!(e, PhantomError::GridTooLarge { option: "MandibleOptions::resolution_mm", .. }));
 }
 
 #[test]

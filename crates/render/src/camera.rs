@@ -59,6 +59,26 @@ pub enum View {
 }
 
 impl View {
+    /// Parses a view name for command lines: `front`, `back`, `left`, `right`, `top`, `bottom`, `iso`
+    /// (any case), or `AZIMUTH,ELEVATION` in degrees (e.g. `30,15`). `None` for anything else.
+    pub fn parse(s: &str) -> Option<View> {
+        let t = s.trim().to_ascii_lowercase();
+        Some(match t.as_str() {
+            "front" => View::Front,
+            "back" => View::Back,
+            "left" => View::Left,
+            "right" => View::Right,
+            "top" => View::Top,
+            "bottom" => View::Bottom,
+            "iso" => View::Iso,
+            _ => {
+                let (a, e) = t.split_once(',')?;
+                let (azimuth_deg, elevation_deg) = (a.trim().parse().ok()?, e.trim().parse().ok()?);
+                View::Custom { azimuth_deg, elevation_deg }
+            }
+        })
+    }
+
     /// The view as (azimuth, elevation) in degrees.
     pub fn azimuth_elevation_deg(&self) -> (f64, f64) {
         match *self {
@@ -303,6 +323,16 @@ mod tests {
         }
         let (_, _, e) = View::Iso.basis().unwrap();
         assert!((e - Vector3::new(1.0, -1.0, 1.0).normalize()).norm() < 1e-15);
+        assert_eq!(View::parse(" ISO "), Some(View::Iso));
+        assert_eq!(View::parse("30, -15"), Some(View::Custom { azimuth_deg: 30.0, elevation_deg: -15.0 }));
+        assert_eq!(View::parse("sideways"), None);
+        // Custom angles reproduce the named views.
+        for v in [View::Front, View::Back, View::Left, View::Right, View::Top, View::Bottom] {
+            let (a, e) = v.azimuth_elevation_deg();
+            let (r1, u1, e1) = v.basis().unwrap();
+            let (r2, u2, e2) = View::Custom { azimuth_deg: a + 360.0, elevation_deg: e }.basis().unwrap();
+            assert!((r1 - r2).norm() + (u1 - u2).norm() + (e1 - e2).norm() < 1e-12, "{v:?}");
+        }
         let bad = View::Custom { azimuth_deg: f64::NAN, elevation_deg: 0.0 };
         assert!(matches!(bad.basis(), Err(RenderError::InvalidView(_))));
     }

@@ -73,6 +73,16 @@ pub enum ColorMapKind {
 }
 
 impl ColorMapKind {
+    /// Parses `viridis`, `turbo` or `coolwarm` (any case) for command lines.
+    pub fn parse(s: &str) -> Option<ColorMapKind> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "viridis" => Some(ColorMapKind::Viridis),
+            "turbo" => Some(ColorMapKind::Turbo),
+            "coolwarm" | "cool-warm" => Some(ColorMapKind::CoolWarm),
+            _ => None,
+        }
+    }
+
     /// The colour at `t` in `[0, 1]` (clamped); non-finite `t` gives [`Rgb::NO_DATA`].
     pub fn sample(self, t: f64) -> Rgb {
         if !t.is_finite() {
@@ -195,5 +205,7 @@ mod tests {
         assert!(matches!(bad.resolve_range([s]), Err(crate::RenderError::InvalidOption(_))));
         assert_eq!(Rgb::from_hex("#FDE725"), Some(Rgb::new(253, 231, 37)));
         assert_eq!(Rgb::from_hex("fde72"), None);
+        assert_eq!(ColorMapKind::parse("CoolWarm"), Some(ColorMapKind::CoolWarm));
+        assert_eq!(ColorMapKind::parse("jet"), None);
     }
 }

@@ -29,6 +29,7 @@
 
 pub mod camera;
 mod color;
+#[rustfmt::skip]
 mod colormap_tables;
 mod error;
 pub mod font;

@@ -108,7 +108,8 @@ pub struct RenderOptions {
     pub legend: bool,
     /// Supersampling factor per axis, `1..=MAX_SUPERSAMPLE` (2 = 4 samples per pixel).
     pub supersample: u32,
-    /// Outline silhouettes and occluding contours of the opaque layers.
+    /// Outline the opaque layers' silhouettes, occluding contours and creases (dihedral angle above 40°),
+    /// about one pixel wide. Transparent layers are not outlined.
     pub edges: bool,
     /// Title at the top (ASCII).
     pub title: Option<String>,
@@ -185,8 +186,9 @@ impl Scene<'_> {
         let (x0, y0) = (s[0][0], s[0][1]);
         let d = (s[1][0] - x0) * (s[2][1] - y0) - (s[1][1] - y0) * (s[2][0] - x0);
         let mut bary = if d != 0.0 {
-            let b1 = ((px - x0) * (s[2][1] - y0) - (py - y0) * (s[2][0] - x0)) / d;
-            let b2 = ((s[1][0] - x0) * (py - y0) - (s[1][1] - y0) * (px - x0)) / d;
+            let inv_d = 1.0 / d;
+            let b1 = ((px - x0) * (s[2][1] - y0) - (py - y0) * (s[2][0] - x0)) * inv_d;
+            let b2 = ((s[1][0] - x0) * (py - y0) - (s[1][1] - y0) * (px - x0)) * inv_d;
             [1.0 - b1 - b2, b1, b2]
         } else {
             [1.0 / 3.0; 3]
@@ -197,8 +199,9 @@ impl Scene<'_> {
             sum += *b;
         }
         if sum > 0.0 {
+            let inv = 1.0 / sum;
             for b in &mut bary {
-                *b /= sum;
+                *b *= inv;
             }
         } else {
             bary = [1.0 / 3.0; 3];
@@ -284,9 +287,11 @@ fn check_options(opts: &RenderOptions) -> Result<(), RenderError> {
     Ok(())
 }
 
+/// Packs a depth in `[0, 1]` and a triangle id so that `u64` order is (depth, id) order: the bits of a
+/// non-negative `f32` sort like the number (`+ 0.0` turns a `-0.0` into `+0.0`).
 #[inline]
 fn pack(z: f64, g: u32) -> u64 {
-    ((z as f32).to_bits() as u64) << 32 | g as u64
+    (((z as f32) + 0.0).to_bits() as u64) << 32 | g as u64
 }
 
 #[inline]

@@ -1,0 +1,262 @@
+//! Remeshing against closed forms: a sphere remeshed to a target length has mean edge length
+//! within 10 % of it, stays a closed genus-0 manifold and keeps every vertex on the input surface
+//! (within the input's own chord error of the sphere); the adaptive mode puts shorter edges where
+//! an ellipsoid is more curved; a planar grid stays planar with its boundary untouched.
+
+use jawcad_core::Point3;
+use jawcad_mesh::remesh::{remesh, EdgeLength, RemeshOptions};
+use jawcad_mesh::smooth::BoundaryPolicy;
+use jawcad_mesh::TriMesh;
+use std::collections::HashMap;
+
+/// Icosphere of radius `r` with `levels` 1-to-4 subdivisions (outward, closed).
+fn icosphere(r: f64, levels: u32) -> TriMesh {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut p: Vec<Point3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|c| Point3::from(nalgebra::Vector3::new(c[0], c[1], c[2]).normalize()))
+    .collect();
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut mid = HashMap::new();
+        let mut nf = Vec::with_capacity(f.len() * 4);
+        let mut m = |a: u32, b: u32, p: &mut Vec<Point3>| -> u32 {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let q = nalgebra::center(&p[a as usize], &p[b as usize]);
+                p.push(Point3::from(q.coords.normalize()));
+                (p.len() - 1) as u32
+            })
+        };
+        for &[a, b, c] in &f {
+            let ab = m(a, b, &mut p);
+            let bc = m(b, c, &mut p);
+            let ca = m(c, a, &mut p);
+            nf.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        f = nf;
+    }
+    for q in &mut p {
+        q.coords *= r;
+    }
+    TriMesh::new(p, f).unwrap()
+}
+
+/// n×n-cell grid in the plane z = 0 spanning [0, n·h]², normals +z.
+fn grid(n: u32, h: f64) -> TriMesh {
+    let mut p = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            p.push(Point3::new(i as f64 * h, j as f64 * h, 0.0));
+        }
+    }
+    let id = |i: u32, j: u32| j * (n + 1) + i;
+    let mut f = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            f.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            f.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    TriMesh::new(p, f).unwrap()
+}
+
+/// Checks that every directed edge occurs once and its reverse once (closed, consistently
+/// oriented, edge-manifold), that every vertex fan is a single cycle (vertex-manifold), and
+/// returns the Euler characteristic V - E + F over the referenced vertices.
+fn assert_closed_manifold(m: &TriMesh) -> i64 {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in m.triangles() {
+        assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "degenerate triangle {t:?}");
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    for (&(a, b), &c) in &directed {
+        assert_eq!(c, 1, "directed edge {a}->{b} used {c} times");
+        assert_eq!(directed.get(&(b, a)), Some(&1), "edge {a}-{b} is a boundary");
+    }
+    // Fans: next-of map per vertex must form one cycle.
+    let mut fan: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
+    for t in m.triangles() {
+        for k in 0..3 {
+            fan.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
+        }
+    }
+    for (v, f) in &fan {
+        let next: HashMap<u32, u32> = f.iter().map(|&(a, b)| (a, b)).collect();
+        let start = f[0].0;
+        let mut cur = start;
+        let mut steps = 0;
+        loop {
+            cur = next[&cur];
+            steps += 1;
+            if cur == start || steps > f.len() {
+                break;
+            }
+        }
+        assert_eq!(steps, f.len(), "vertex {v} has several fans");
+    }
+    fan.len() as i64 - (directed.len() / 2) as i64 + m.n_triangles() as i64
+}
+
+fn edge_lengths(m: &TriMesh) -> Vec<(Point3, f64)> {
+    let mut out = Vec::new();
+    for t in m.triangles() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a < b {
+                let (pa, pb) = (m.positions()[a as usize], m.positions()[b as usize]);
+                out.push((nalgebra::center(&pa, &pb), (pa - pb).norm()));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn sphere_remesh_hits_target_length_and_stays_on_surface() {
+    let r = 10.0;
+    let input = icosphere(r, 4); // edges about 0.55-0.66 mm
+                                 // Chord error of the input: its faces' centroids are the deepest points, |c| >= r - s.
+    let s_in = input
+        .triangles()
+        .iter()
+        .map(|t| {
+            let c =
+                (0..3).map(|k| input.positions()[t[k] as usize].coords).sum::<nalgebra::Vector3<f64>>() / 3.0;
+            r - c.norm()
+        })
+        .fold(0.0f64, f64::max);
+    for target in [1.5, 0.4] {
+        let opts = RemeshOptions {
+            edge_length: EdgeLength::Uniform(target),
+            iterations: 5,
+            boundary: BoundaryPolicy::Locked,
+        };
+        let (out, rep) = remesh(&input, &opts).unwrap();
+        let e = edge_lengths(&out);
+        let mean = e.iter().map(|x| x.1).sum::<f64>() / e.len() as f64;
+        assert!((mean - target).abs() < 0.1 * target, "target {target}: mean edge {mean} ({rep:?})");
+        assert_eq!(assert_closed_manifold(&out), 2, "target {target}");
+        for p in out.positions() {
+            let d = r - p.coords.norm();
+            assert!(
+                d >= -1e-9 && d <= s_in + 1e-9,
+                "target {target}: vertex {d} mm inside the sphere (input chord error {s_in})"
+            );
+        }
+        // Expected triangle count of an equilateral tiling of the sphere's area: 4πr² / (√3/4 L²).
+        let expect = 4.0 * std::f64::consts::PI * r * r / (3f64.sqrt() / 4.0 * target * target);
+        let ratio = out.n_triangles() as f64 / expect;
+        eprintln!("target {target}: mean edge {mean:.4}, {} triangles (ideal {expect:.0}), chord {s_in:.5}; {rep:?}", out.n_triangles());
+        assert!(
+            ratio > 0.75 && ratio < 1.35,
+            "target {target}: {} triangles vs {expect:.0}",
+            out.n_triangles()
+        );
+    }
+}
+
+#[test]
+fn adaptive_puts_shorter_edges_where_curvature_is_higher() {
+    // Ellipsoid with semi-axes 20, 10, 10 mm: the maximum curvature is a/b² = 0.2 /mm at the tips
+    // (x = ±20) and 1/b = 0.1 /mm on the equator (x = 0), so the target lengths sqrt(8ε/κ) differ
+    // by √2.
+    let mut input = icosphere(10.0, 5);
+    for p in input.positions_mut() {
+        p.x *= 2.0;
+    }
+    let eps = 0.01;
+    let opts = RemeshOptions {
+        edge_length: EdgeLength::Adaptive { min_mm: 0.2, max_mm: 3.0, max_deviation_mm: eps },
+        iterations: 5,
+        boundary: BoundaryPolicy::Locked,
+    };
+    let (out, _) = remesh(&input, &opts).unwrap();
+    assert_eq!(assert_closed_manifold(&out), 2);
+    let e = edge_lengths(&out);
+    let mean_where = |f: &dyn Fn(&Point3) -> bool| {
+        let sel: Vec<f64> = e.iter().filter(|x| f(&x.0)).map(|x| x.1).collect();
+        sel.iter().sum::<f64>() / sel.len() as f64
+    };
+    let tips = mean_where(&|p| p.x.abs() > 18.5);
+    let equator = mean_where(&|p| p.x.abs() < 2.0);
+    let l_tip = (8.0 * eps / 0.2f64).sqrt();
+    let l_eq = (8.0 * eps / 0.1f64).sqrt();
+    eprintln!("tips {tips:.4} (closed form {l_tip:.4}), equator {equator:.4} (closed form {l_eq:.4})");
+    assert!(tips < 0.85 * equator, "tips {tips} vs equator {equator}");
+    assert!((tips - l_tip).abs() < 0.25 * l_tip, "tips {tips} vs {l_tip}");
+    assert!((equator - l_eq).abs() < 0.25 * l_eq, "equator {equator} vs {l_eq}");
+}
+
+#[test]
+fn planar_grid_stays_planar_and_boundary_is_kept() {
+    let g = grid(10, 1.0);
+    let opts = RemeshOptions {
+        edge_length: EdgeLength::Uniform(0.5),
+        iterations: 3,
+        boundary: BoundaryPolicy::Locked,
+    };
+    let (out, _) = remesh(&g, &opts).unwrap();
+    for p in out.positions() {
+        assert!(p.z.abs() < 1e-12, "z = {}", p.z);
+    }
+    assert!((out.area() - 100.0).abs() < 1e-9, "area {}", out.area());
+    let on_boundary = |p: &Point3| p.x == 0.0 || p.x == 10.0 || p.y == 0.0 || p.y == 10.0;
+    assert_eq!(out.positions().iter().filter(|p| on_boundary(p)).count(), 40);
+    for t in 0..out.n_triangles() {
+        assert!(out.face_normal_scaled(t).z > 0.0);
+    }
+    assert!(out.n_triangles() > 2 * g.n_triangles());
+}
+
+#[test]
+fn invalid_lengths_are_errors() {
+    let g = grid(2, 1.0);
+    let bad = RemeshOptions {
+        edge_length: EdgeLength::Uniform(0.0),
+        iterations: 1,
+        boundary: BoundaryPolicy::Locked,
+    };
+    assert!(remesh(&g, &bad).is_err());
+    let bad = RemeshOptions {
+        edge_length: EdgeLength::Adaptive { min_mm: 2.0, max_mm: 1.0, max_deviation_mm: 0.1 },
+        iterations: 1,
+        boundary: BoundaryPolicy::Locked,
+    };
+    assert!(remesh(&g, &bad).is_err());
+}
