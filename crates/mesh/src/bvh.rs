@@ -777,8 +777,8 @@ impl Bvh {
                 let tl = self.nodes[l as usize].ray_entry(&o, &inv, best_t);
                 let tr = self.nodes[l as usize + 1].ray_entry(&o, &inv, best_t);
                 let (near, tn, far, tf) = if tl <= tr { (l, tl, l + 1, tr) } else { (l + 1, tr, l, tl) };
-                if tn <= best_t {
-                    if tf <= best_t {
+                if tn < f64::INFINITY && tn <= best_t {
+                    if tf < f64::INFINITY && tf <= best_t {
                         stack.push((far, tf));
                     }
                     node = near;

@@ -437,7 +437,7 @@ struct GreedyOut {
 }
 
 /// Greedy collapses over `keys` (in order). `blocked`: keys carry 16 cost bits after a block id;
-/// `region`: only collapses entirely inside that region (by `vregion`) are made, the others are
+/// `region`: only collapses entirely inside that region (by vertex index range) are made, the others are
 /// deferred; `need`: stop once this many triangles are removed.
 #[allow(clippy::too_many_arguments)]
 fn greedy(
@@ -445,7 +445,7 @@ fn greedy(
     inc: &Incidence,
     keys: &[u64],
     blocked: bool,
-    region: Option<(u8, &[u8])>,
+    region: Option<(u32, u32)>,
     need: usize,
     cos_min: f64,
 ) -> GreedyOut {
@@ -652,8 +652,12 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     if std::env::var_os("JAWCAD_TRACE").is_some() {
         eprintln!("setup: inc {:.3} total {:.3}", t_inc0, t00.elapsed().as_secs_f64());
     }
-    let vregion: Vec<u8> =
-        vblock.par_iter().map(|&b| (b as usize / (RBLOCKS * RBLOCKS * RBLOCKS)) as u8).collect();
+    // Vertices are numbered region-major, so region r owns the index range
+    // [region_start[r], region_start[r + 1]): a region test is two comparisons.
+    let region_start: Vec<u32> = {
+        let per_region = (RBLOCKS * RBLOCKS * RBLOCKS) as u16;
+        (0..=N_REGIONS).map(|r| vblock.partition_point(|&b| b / per_region < r as u16) as u32).collect()
+    };
     let st = State {
         pos: pos.iter().flatten().map(|c| AtomicU64::new(c.to_bits())).collect(),
         quad,
@@ -787,7 +791,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             let bounds: Vec<usize> = (0..=n_regions)
                 .map(|r| order.partition_point(|&k| ((k >> 48) as usize) < r * per_region))
                 .collect();
-            let (st_r, inc_r, order_r, vr) = (&st, &inc, &order, &vregion);
+            let (st_r, inc_r, order_r, rs) = (&st, &inc, &order, &region_start);
             // Each region may remove its share of the triangles still to go, in proportion to its
             // candidates; the seams get the rest. So a pass never overshoots the target.
             let total = order.len() as u128;
@@ -796,7 +800,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 .into_par_iter()
                 .map(|r| {
                     let keys = &order_r[bounds[r]..bounds[r + 1]];
-                    greedy(st_r, inc_r, keys, true, Some((r as u8, vr.as_slice())), budget(r), cos_min)
+                    greedy(st_r, inc_r, keys, true, Some((rs[r], rs[r + 1])), budget(r), cos_min)
                 })
                 .collect();
             let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
@@ -902,7 +906,7 @@ fn try_collapse(
     a: u32,
     b: u32,
     cos_min: f64,
-    region: Option<(u8, &[u8])>,
+    region: Option<(u32, u32)>,
     budget: usize,
 ) -> Result<usize, Reject> {
     // Gather both fans in the current state: (next, prev) of each live triangle not on the edge.
@@ -934,8 +938,8 @@ fn try_collapse(
             nr += 1;
         }
     }
-    if let Some((r, vr)) = region {
-        let inside = |v: u32| vr[v as usize] == r;
+    if let Some((lo, hi)) = region {
+        let inside = |v: u32| v >= lo && v < hi;
         if !(inside(a) && inside(b) && ring[..nr].iter().all(|q| inside(q.0) && inside(q.1))) {
             return Err(Reject::Seam);
         }

@@ -8,9 +8,9 @@
 //! 2. **Drop** triangles with a repeated vertex index, and **duplicates** (same vertex set as an
 //!    earlier triangle, whatever the orientation; the first is kept).
 //! 3. **Degenerate** (zero-area, collinear) triangles: the longest edge is flipped away when the
-//!    triangle across it allows (the "cap" removal of Botsch & Kobbelt 2001, "A robust procedure to
-//!    remove degenerate triangles", which leaves the surface's shape unchanged); those that cannot be
-//!    flipped are dropped.
+//!    triangle across it allows (the "cap" removal of Botsch & Kobbelt 2001, "A robust procedure
+//!    to eliminate degenerate faces from triangle meshes", VMV 2001; the shape is unchanged);
+//!    those that cannot be flipped are dropped.
 //! 4. **Orient** consistently: breadth-first propagation across manifold edges per component, the
 //!    orientation of the larger area winning (so a mostly correct scan keeps its orientation).
 //! 5. **Remove small components** (below a triangle count or an area). The largest component is

@@ -278,3 +278,37 @@ fn orientation_keep_leaves_an_inverted_cube_inverted() {
     assert_eq!((rep.triangles_reoriented, rep.components_turned_outward), (0, 0));
     assert_eq!(out, inv);
 }
+
+#[test]
+fn vertex_quality_and_face_labels_follow_their_vertices_and_triangles() {
+    use jawcad_mesh::FaceLabels;
+    let mut s = soup(&cube(2.0));
+    // Quality = x coordinate, so after welding each vertex must still carry its own x.
+    let q: Vec<f64> = s.positions().iter().map(|p| p.x).collect();
+    s.set_vertex_quality(Some(q)).unwrap();
+    // Label: 1 for the two z = 0 triangles, 0 elsewhere.
+    let per_triangle = (0..12).map(|t| (t < 2) as u32).collect();
+    s.set_face_labels(Some(FaceLabels { names: vec!["side".into(), "bottom".into()], per_triangle }))
+        .unwrap();
+    let (m, _) = repair(&s, &RepairOptions::default()).unwrap();
+    let q = m.vertex_quality().unwrap();
+    assert!(m.positions().iter().zip(q).all(|(p, &q)| p.x == q));
+    let l = m.face_labels().unwrap();
+    for t in 0..m.n_triangles() {
+        let bottom = m.triangle(t).iter().all(|p| p.z == 0.0);
+        assert_eq!(l.per_triangle[t] == 1, bottom);
+    }
+    // A filled hole's patch takes the label of the triangle beside it and the boundary's mean quality.
+    let mut h = uv_sphere(R, N_LAT, N_LON);
+    remove_north_cap(&mut h, R, N_LAT, 4);
+    let zq: Vec<f64> = h.positions().iter().map(|p| p.z).collect();
+    h.set_vertex_quality(Some(zq)).unwrap();
+    let n = h.n_triangles();
+    h.set_face_labels(Some(FaceLabels { names: vec!["bone".into()], per_triangle: vec![0; n] })).unwrap();
+    let nv = h.n_vertices();
+    let (out, rep) = repair(&h, &RepairOptions { max_hole_diameter_mm: 20.0, ..Default::default() }).unwrap();
+    assert_eq!(rep.holes_filled.len(), 1);
+    assert_eq!(out.face_labels().unwrap().per_triangle.len(), out.n_triangles());
+    let ring_z = R * theta(4).cos();
+    assert!(out.vertex_quality().unwrap()[nv..].iter().all(|&q| (q - ring_z).abs() < 1e-12));
+}

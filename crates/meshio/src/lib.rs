@@ -100,9 +100,7 @@ pub struct WriteOptions {
 /// 3MF: from their content).
 pub fn read_mesh(path: &Path) -> Result<TriMesh, MeshIoError> {
     let name = path.display().to_string();
-    let t0 = std::time::Instant::now();
     let bytes = std::fs::read(path).map_err(|source| MeshIoError::Io { file: name.clone(), source })?;
-    eprintln!("W fsread {:.3}", t0.elapsed().as_secs_f64());
     read_mesh_bytes(&bytes, &name, None)
 }
 

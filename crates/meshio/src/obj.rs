@@ -40,13 +40,10 @@ pub fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
         let Some(kw) = it.next() else { continue };
         match kw {
             "v" => {
-                let vals: Vec<&str> = it.collect();
-                if vals.len() < 3 {
-                    return Err(err(lineno, format!("vertex has {} coordinates, needs 3", vals.len())));
-                }
+                // Up to 6 values (x y z, then w or r g b); no allocation per line.
                 let mut c = [0f64; 6];
-                let nv = vals.len().min(6);
-                for (k, s) in vals.iter().take(nv).enumerate() {
+                let mut nv = 0usize;
+                for s in it.by_ref().take(6) {
                     let v: f64 = s.parse().map_err(|_| {
                         err(lineno, format!("vertex value {} is not a number", snippet(s.as_bytes())))
                     })?;
@@ -56,7 +53,11 @@ pub fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshIoError> {
                             format!("vertex value {} is not finite", snippet(s.as_bytes())),
                         ));
                     }
-                    c[k] = v;
+                    c[nv] = v;
+                    nv += 1;
+                }
+                if nv < 3 {
+                    return Err(err(lineno, format!("vertex has {nv} coordinates, needs 3")));
                 }
                 if nv == 6 {
                     colors.push([unit_to_u8(c[3]), unit_to_u8(c[4]), unit_to_u8(c[5]), 255]);

@@ -100,7 +100,6 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
         items: Vec<(K, u32)>,
         offs: Vec<usize>,
     }
-    let t0 = std::time::Instant::now();
     let chunks: Vec<ChunkParts<K>> = (0..nchunks)
         .into_par_iter()
         .map(|ci| {
@@ -127,7 +126,6 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
         })
         .collect();
 
-    eprintln!("W partition {:.3}", t0.elapsed().as_secs_f64());
     // Per partition: the representative (first corner) of each member, in member order.
     let reps: Vec<Vec<u32>> = (0..np)
         .into_par_iter()
@@ -174,7 +172,6 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
         })
         .collect();
 
-    eprintln!("W tables {:.3}", t0.elapsed().as_secs_f64());
     // Where chunk `ci`'s members start inside each partition's output.
     let mut starts = vec![0usize; nchunks * np];
     let mut run = vec![0usize; np];
@@ -201,7 +198,6 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
     drop(chunks);
     drop(reps);
 
-    eprintln!("W rep {:.3}", t0.elapsed().as_secs_f64());
     // Vertex ids in order of first appearance: a parallel prefix sum over chunks. A first
     // appearance (rep[c] == c) is overwritten in place by its vertex id with the top bit set.
     let firsts: Vec<Vec<u32>> = rep
@@ -231,7 +227,6 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
     let id = |r: u32| if r & FIRST != 0 { r & !FIRST } else { rep[r as usize] & !FIRST };
     let triangles: Vec<[u32; 3]> = rep.par_chunks_exact(3).map(|c| [id(c[0]), id(c[1]), id(c[2])]).collect();
     let first_corner = firsts.concat();
-    eprintln!("W ids {:.3}", t0.elapsed().as_secs_f64());
     Welded { first_corner, triangles }
 }
 

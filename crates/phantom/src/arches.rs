@@ -30,7 +30,7 @@
 use crate::error::{within, PhantomError};
 use jawcad_core::{Isometry3, Point3, UnitQuaternion, Vector3};
 use jawcad_mesh::{FaceLabels, TriMesh};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// Upper tooth crowns, central incisor to second molar: MD width, BL width, crown height (mm),
@@ -82,7 +82,8 @@ const CONTACT_REPORT_MM: f64 = 0.02;
 const MAX_CONTACTS: usize = 64;
 
 /// The displacement of the upper arch's start pose from occlusion.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct StartPose {
     /// Translation after the rotation (mm, occlusion frame).
     pub translation_mm: [f64; 3],
@@ -97,7 +98,8 @@ impl Default for StartPose {
 }
 
 /// Options of the arch pair.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ArchOptions {
     /// Icosphere subdivision level of each crown (level `l` has `10·4ˡ + 2` vertices). Default 4;
     /// accepted 1–6.

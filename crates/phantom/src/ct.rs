@@ -31,10 +31,10 @@ use crate::sdf::{capsule, ellipsoid, smooth_min};
 use jawcad_core::{Aabb, Matrix3, Point3, Vector3};
 use jawcad_volume::Volume;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Which teeth the CT contains.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum Teeth {
     /// The 14 lower teeth (central incisor to second molar on each side) in the alveolar ridge.
@@ -44,7 +44,7 @@ pub enum Teeth {
 }
 
 /// How tissue boundaries are sampled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum PartialVolume {
     /// Linear coverage ramp one voxel wide across every boundary (box-filter partial volume).
@@ -54,7 +54,8 @@ pub enum PartialVolume {
 }
 
 /// Hounsfield values of the tissues.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct TissueHu {
     /// Air outside the head.
     pub air: f64,
@@ -84,7 +85,8 @@ impl Default for TissueHu {
 }
 
 /// Options of the jaw CT phantom.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct CtOptions {
     /// Voxel size along x, y, z (mm). Default 0.5 mm isotropic (295 × 235 × 241 voxels).
     pub voxel_mm: [f64; 3],

@@ -40,10 +40,11 @@ use crate::sdf::{capsule, ellipsoid, extrude, polygon_2d, project_to_surface, ro
 use jawcad_core::{Aabb, Matrix3, Point3, Vector3};
 use jawcad_mesh::TriMesh;
 use jawcad_volume::isosurface::{isosurface_fn, Inside, IsoOptions};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Options of the mandible phantom.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct MandibleOptions {
     /// Uniform scale about the origin (between the condyles); 1 is the adult size documented in the
     /// module. Accepted range 0.2–5.

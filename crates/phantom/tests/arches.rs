@@ -118,6 +118,22 @@ fn at_the_true_bite_the_arches_touch_without_interpenetrating() {
             }
         }
     }
+    // A stable bite: both molars on both sides touch (four contact regions spanning about 10 mm
+    // front to back), the incisors stay clear.
+    let up_bvh = Bvh::build(&up);
+    let gap_of = |fdi: u8| {
+        let c = common::labelled_part(&p.lower, &format!("tooth_{fdi}")).unwrap();
+        c.positions()
+            .iter()
+            .map(|v| up_bvh.closest_point(v).unwrap().distance())
+            .fold(f64::INFINITY, f64::min)
+    };
+    for fdi in [36, 37, 46, 47] {
+        assert!(gap_of(fdi) < 0.05, "tooth {fdi} out of contact: {}", gap_of(fdi));
+    }
+    for fdi in [31, 41] {
+        assert!(gap_of(fdi) > 0.1, "incisor {fdi} in contact");
+    }
     // Reported contacts lie on both surfaces.
     for c in &p.truth.contacts {
         assert!(bvh.closest_point(&c.lower).unwrap().distance() < 1e-6);

@@ -19,3 +19,17 @@ fn landmarks_and_arch_truth_serialise_with_named_points() {
     assert_eq!(m[3][3].as_f64(), Some(1.0));
     assert_eq!(t["start_pose"]["translation_mm"][2].as_f64(), Some(5.0));
 }
+
+#[test]
+fn options_read_back_from_partial_json_with_documented_defaults() {
+    use jawcad_phantom::ct::{CtOptions, Teeth};
+    use jawcad_phantom::mandible::MandibleOptions;
+    let m: MandibleOptions = serde_json::from_str(r#"{"scale": 1.1}"#).unwrap();
+    assert_eq!((m.scale, m.resolution_mm), (1.1, 0.6));
+    let c: CtOptions = serde_json::from_str(r#"{"noise_hu": 5.0, "teeth": "None"}"#).unwrap();
+    assert_eq!((c.noise_hu, c.voxel_mm, c.teeth), (5.0, [0.5; 3], Teeth::None));
+    let a: ArchOptions =
+        serde_json::from_str(r#"{"start_pose": {"rotation_deg": [1.0, 0.0, 0.0]}}"#).unwrap();
+    assert_eq!(a.start_pose.translation_mm, [0.8, -1.2, 5.0]);
+    assert_eq!(a.crown_subdivisions, 4);
+}

@@ -29,6 +29,7 @@
 
 use crate::RenderError;
 use jawcad_core::{Aabb, Point3, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Where the camera looks from. See the module documentation for the frame and each view's axes.
@@ -190,7 +191,7 @@ impl Camera {
         view: &View,
         projection: &Projection,
         bbox: &Aabb,
-        points: impl Iterator<Item = &'a [Point3]> + Clone,
+        points: &[&'a [Point3]],
         area: [f64; 4],
         margin: f64,
     ) -> Result<Camera, RenderError> {
@@ -202,21 +203,39 @@ impl Camera {
         let fill = 1.0 - 2.0 * margin;
         match *projection {
             Projection::Orthographic => {
-                let (mut umin, mut umax, mut vmin, mut vmax) =
-                    (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-                let (mut dmin, mut dmax) = (f64::INFINITY, f64::NEG_INFINITY);
-                for ps in points {
-                    for p in ps {
-                        let q = p - origin;
-                        let (u, v, d) = (right.dot(&q), up.dot(&q), to_eye.dot(&q));
-                        umin = umin.min(u);
-                        umax = umax.max(u);
-                        vmin = vmin.min(v);
-                        vmax = vmax.max(v);
-                        dmin = dmin.min(d);
-                        dmax = dmax.max(d);
-                    }
-                }
+                // Min and max are exact, so the parallel reduction is deterministic.
+                let init = [
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                ];
+                let merge = |a: [f64; 6], b: [f64; 6]| {
+                    [
+                        a[0].min(b[0]),
+                        a[1].max(b[1]),
+                        a[2].min(b[2]),
+                        a[3].max(b[3]),
+                        a[4].min(b[4]),
+                        a[5].max(b[5]),
+                    ]
+                };
+                let r = points
+                    .par_iter()
+                    .flat_map(|ps| ps.par_chunks(1 << 14))
+                    .map(|chunk| {
+                        let mut m = init;
+                        for p in chunk {
+                            let q = p - origin;
+                            let (u, v, d) = (right.dot(&q), up.dot(&q), to_eye.dot(&q));
+                            m = merge(m, [u, u, v, v, d, d]);
+                        }
+                        m
+                    })
+                    .reduce(|| init, merge);
+                let [umin, umax, vmin, vmax, dmin, dmax] = r;
                 let (eu, ev) = (umax - umin, vmax - vmin);
                 let su = if eu > 0.0 { aw * fill / eu } else { f64::INFINITY };
                 let sv = if ev > 0.0 { ah * fill / ev } else { f64::INFINITY };

@@ -259,6 +259,36 @@ impl Scene<'_> {
     }
 }
 
+/// Area-weighted unit vertex normals (zero for isolated vertices), in parallel: face normals first, then
+/// each worker sums, for its own range of vertices, the faces in triangle order. Every vertex's sum is
+/// therefore taken in the same order whatever the number of workers.
+fn vertex_normals(mesh: &TriMesh) -> Vec<Vector3> {
+    let tris = mesh.triangles();
+    let faces: Vec<Vector3> = (0..tris.len()).into_par_iter().map(|t| mesh.face_normal_scaled(t)).collect();
+    let n = mesh.n_vertices();
+    let mut out = vec![Vector3::zeros(); n];
+    let workers = rayon::current_num_threads().clamp(1, 8);
+    let range = n.div_ceil(workers).max(1);
+    out.par_chunks_mut(range).enumerate().for_each(|(k, chunk)| {
+        let (lo, hi) = (k * range, k * range + chunk.len());
+        for (tri, f) in tris.iter().zip(&faces) {
+            for &i in tri {
+                let i = i as usize;
+                if i >= lo && i < hi {
+                    chunk[i - lo] += f;
+                }
+            }
+        }
+        for v in chunk {
+            let l = v.norm();
+            if l > 0.0 {
+                *v /= l;
+            }
+        }
+    });
+    out
+}
+
 fn check_options(opts: &RenderOptions) -> Result<(), RenderError> {
     let (w, h) = (opts.width, opts.height);
     if w == 0 || h == 0 {
@@ -389,27 +419,20 @@ pub fn render_with_report(
     // The camera is fitted to every layer with triangles, hidden (opacity 0) ones included, so that
     // hiding a layer does not move the others in the picture.
     let framed: Vec<&Layer> = layers.iter().filter(|l| !l.mesh.is_empty()).collect();
-    let mut bbox = Aabb::EMPTY;
-    for l in &framed {
-        if let Some(b) = l.mesh.bounding_box() {
-            bbox = bbox.union(&b);
-        }
-    }
-    let cam = Camera::fit(
-        &opts.view,
-        &opts.projection,
-        &bbox,
-        framed.iter().map(|l| l.mesh.positions()),
-        area,
-        opts.margin,
-    )?;
+    let bbox = framed
+        .par_iter()
+        .flat_map(|l| l.mesh.positions().par_chunks(1 << 14))
+        .filter_map(|c| Aabb::from_points(c.iter().copied()))
+        .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+    let framed_points: Vec<&[jawcad_core::Point3]> = framed.iter().map(|l| l.mesh.positions()).collect();
+    let cam = Camera::fit(&opts.view, &opts.projection, &bbox, &framed_points, area, opts.margin)?;
 
     // Per-layer screen vertices and normals.
     let mut data = Vec::with_capacity(visible.len());
     let mut offset = 0u32;
     for l in &visible {
         let screen: Vec<ScreenVertex> = l.mesh.positions().par_iter().map(|p| cam.project(p)).collect();
-        let normals = (opts.shading == Shading::Smooth).then(|| l.mesh.vertex_normals());
+        let normals = (opts.shading == Shading::Smooth).then(|| vertex_normals(l.mesh));
         data.push(LayerData {
             mesh: l.mesh,
             screen,
