@@ -267,24 +267,58 @@ fn run_distance(a: DistanceArgs) -> Result<()> {
     let (mb, prov_b) = load(&a.b, "mesh distance", serde_json::json!({}))?;
     let mut prov = prov;
     prov.inputs.extend(prov_b.inputs);
-    let opts = distance::DistanceOptions { signed: a.signed, ..Default::default() };
-    let result = distance::mesh_distance(&ma, &mb, &opts);
+    let opts = distance::DistanceOptions {
+        sign: if a.signed { distance::SignMode::WindingNumber } else { distance::SignMode::Unsigned },
+        ..Default::default()
+    };
+    let result = distance::mesh_distance(&ma, &mb, &opts)
+        .with_context(|| format!("{} vs {}", a.a.display(), a.b.display()))?;
     if let Some(p) = &a.output_a {
         let mut m = ma.clone();
-        m.set_vertex_quality(Some(result.per_vertex_a.clone()))?;
+        m.set_vertex_quality(Some(result.a_vertex.clone()))?;
         save(p, &m, &prov)?;
     }
-    if let Some(p) = &a.output_b {
+    if let (Some(p), Some(values)) = (&a.output_b, &result.b_vertex) {
         let mut m = mb.clone();
-        m.set_vertex_quality(Some(result.per_vertex_b.clone()))?;
+        m.set_vertex_quality(Some(values.clone()))?;
         save(p, &m, &prov)?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "report": result.report, "provenance": prov }))?);
+        let doc = serde_json::json!({ "report": result.report, "provenance": prov });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        print!("{}", result.report);
+        print_distance(&a, &result.report);
     }
     Ok(())
+}
+
+fn print_distance(a: &DistanceArgs, r: &distance::DistanceReport) {
+    let row = |name: String, d: &distance::DirectionStats| {
+        println!(
+            "{name:<12} {:>9} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
+            d.n_samples, d.max, d.mean, d.rmse, d.p50, d.p90, d.p95, d.p99
+        );
+        if let Some(s) = &d.signed {
+            println!(
+                "{:<12} signed mean {:.4}, min {:.4}, max {:.4}, {:.1} % inside",
+                "",
+                s.mean,
+                s.min,
+                s.max,
+                100.0 * s.fraction_inside
+            );
+        }
+    };
+    println!("A = {}\nB = {}", a.a.display(), a.b.display());
+    println!(
+        "{:<12} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "(mm)", "samples", "max", "mean", "rmse", "p50", "p90", "p95", "p99"
+    );
+    row("A -> B".into(), &r.a_to_b);
+    if let Some(b) = &r.b_to_a {
+        row("B -> A".into(), b);
+    }
+    println!("Hausdorff distance: {:.4} mm", r.hausdorff);
 }
 
 fn run_smooth(a: SmoothArgs) -> Result<()> {
@@ -298,7 +332,7 @@ fn run_smooth(a: SmoothArgs) -> Result<()> {
     let params = serde_json::json!({ "iterations": a.iterations, "lambda": a.lambda, "mu": a.mu,
         "max_displacement_mm": a.max_displacement });
     let (mesh, prov) = load(&a.input, "mesh smooth", params)?;
-    let out = smooth::taubin_smooth(&mesh, &opts);
+    let out = smooth::taubin_smooth(&mesh, &opts).with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)
 }
 
@@ -308,7 +342,7 @@ fn run_decimate(a: DecimateArgs, _ctx: &Ctx) -> Result<()> {
         (None, Some(r)) => decimate::DecimateTarget::Ratio(r),
         (None, None) => bail!("give --triangles N or --ratio R"),
     };
-    let opts = decimate::DecimateOptions { target, max_error_mm: a.max_error, ..Default::default() };
+    let opts = decimate::DecimateOptions { target, max_error_mm: a.max_error, ..decimate::DecimateOptions::to_ratio(1.0) };
     let params = serde_json::json!({ "triangles": a.triangles, "ratio": a.ratio, "max_error_mm": a.max_error });
     let (mesh, prov) = load(&a.input, "mesh decimate", params)?;
     let (out, report) = decimate::decimate(&mesh, &opts).with_context(|| format!("{}", a.input.display()))?;

@@ -1,12 +1,14 @@
 //! Timing figures for the BVH queries, winding numbers, mesh distance and the self-intersection check.
 //!
 //! Run: `cargo run --release -p jawcad-mesh --example query_bench` (add `-- <file.obj>` to also time a
-//! real mesh, e.g. `../shared/data/mandible/artisynth_dynjaw/jaw_smooth.obj`).
+//! real mesh, e.g. `../shared/data/mandible/artisynth_dynjaw/jaw_smooth.obj`; `-- closest` or
+//! `-- selfint` time only the closest-point or only the 1 M self-intersection figures).
 //!
 //! Inputs are procedural: a bumpy torus (major radius 40 mm, minor 12 mm, 1 mm bumps) at about 100 k
 //! triangles (0.19 mm² per triangle: the density of a 100 k-triangle mandible; `jaw_smooth.obj` has
-//! 0.44 mm² at 41.8 k) and at 1 M triangles. Query points are uniform surface samples jittered uniformly by up to 1 mm on
-//! each axis, in random order (like snapping picked points).
+//! 0.44 mm² at 41.8 k) and at 1 M triangles. Query points are uniform surface samples jittered
+//! uniformly by up to 1 mm on each axis, in random order (like snapping picked points). Wall-clock
+//! and CPU time are both printed because the machine may be shared.
 
 use jawcad_core::{Point3, Vector3};
 use jawcad_mesh::bvh::Bvh;
@@ -116,6 +118,14 @@ fn thread_cpu_seconds() -> f64 {
         .map_or(0.0, |ns| ns * 1e-9)
 }
 
+/// Runs `f`, prints its wall-clock and CPU time, returns its value.
+fn timed<T>(label: &str, f: impl FnOnce() -> T) -> T {
+    let (t0, c0) = (Instant::now(), cpu_seconds());
+    let v = f();
+    println!("{label}: {:.1} ms wall, {:.2} CPU-s", t0.elapsed().as_secs_f64() * 1e3, cpu_seconds() - c0);
+    v
+}
+
 fn bench_closest(m: &TriMesh, bvh: &Bvh) {
     let nq = 2_000_000;
     let qs = samples(m, nq, 1.0, 7);
@@ -131,19 +141,6 @@ fn bench_closest(m: &TriMesh, bvh: &Bvh) {
         nq as f64 / cq.max(1e-9) / 1e6,
         mean
     );
-    {
-        // TEMP: cached floor: the same 64 points over and over.
-        let few: Vec<Point3> = qs[..64].to_vec();
-        let (t0, c0) = (Instant::now(), thread_cpu_seconds());
-        let mut acc = 0.0;
-        for _ in 0..3000 {
-            for p in &few {
-                acc += bvh.closest_point(p).map_or(0.0, |h| h.distance_squared);
-            }
-        }
-        let (t1, c1) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
-        println!("cached floor: {:.2} M/s wall {:.2} M per CPU-s ({acc:.1})", 192000.0 / t1 / 1e6, 192000.0 / c1 / 1e6);
-    }
     let n1 = 200_000;
     let (t0, c0) = (Instant::now(), thread_cpu_seconds());
     let s: f64 = qs[..n1].iter().map(|p| bvh.closest_point(p).map_or(0.0, |h| h.distance_squared)).sum();
@@ -157,101 +154,70 @@ fn bench_closest(m: &TriMesh, bvh: &Bvh) {
 
 fn bench_mesh(name: &str, m: &TriMesh) {
     println!("== {name}: {} triangles, {} vertices", m.n_triangles(), m.n_vertices());
-    let t0 = Instant::now();
-    let bvh = Bvh::build(m);
-    let tb = t0.elapsed().as_secs_f64();
-    println!("BVH build: {:.1} ms ({} nodes)", tb * 1e3, bvh.n_nodes());
-
+    let bvh = timed("BVH build", || Bvh::build(m));
     bench_closest(m, &bvh);
 
     let nr = 200_000;
     let mut rng = Rng(3);
-    let bb = m.bounding_box().expect("non-empty");
-    let c = bb.center();
-    let t0 = Instant::now();
-    let mut nhit = 0usize;
-    for _ in 0..nr {
-        let d = Vector3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5);
-        let o = c + Vector3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 10.0 - d * 1000.0;
-        if bvh.ray_cast(&o, &d, f64::INFINITY).is_some() {
-            nhit += 1;
-        }
-    }
-    let tr = t0.elapsed().as_secs_f64();
-    println!(
-        "ray_cast: {nr} rays (one thread) in {:.1} ms = {:.2} M rays/s ({nhit} hits)",
-        tr * 1e3,
-        nr as f64 / tr / 1e6
-    );
+    let c = m.bounding_box().expect("non-empty").center();
+    let nhit = timed(&format!("ray_cast: {nr} rays from 1 m away through the middle, one thread"), || {
+        (0..nr)
+            .filter(|_| {
+                let d = Vector3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5);
+                let o = c + Vector3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 10.0
+                    - d * 1000.0;
+                bvh.ray_cast(&o, &d, f64::INFINITY).is_some()
+            })
+            .count()
+    });
+    println!("  ({nhit} hits)");
 
-    let t0 = Instant::now();
-    let wn = WindingNumber::new(m);
-    let tw = t0.elapsed().as_secs_f64();
-    let nw = 100_000;
+    let wn = timed("WindingNumber::new", || WindingNumber::new(m));
+    let nw = 20_000;
     let ws = samples(m, nw, 1.0, 11);
-    let t0 = Instant::now();
-    let sd: Vec<f64> = {
+    let sd: Vec<f64> = timed(&format!("signed_distance: {nw} queries (jitter 1 mm), rayon"), || {
         use rayon::prelude::*;
         ws.par_iter().map(|p| signed_distance(&bvh, &wn, p)).collect()
-    };
-    let ts = t0.elapsed().as_secs_f64();
-    let inside = sd.iter().filter(|&&d| d < 0.0).count();
-    println!(
-        "winding-number build {:.1} ms; signed_distance: {nw} queries in {:.1} ms = {:.2} M/s ({inside} inside)",
-        tw * 1e3,
-        ts * 1e3,
-        nw as f64 / ts / 1e6
-    );
+    });
+    println!("  ({} inside)", sd.iter().filter(|&&d| d < 0.0).count());
 
-    let t0 = Instant::now();
-    let si = self_intersections(m, &SelfIntersectOptions { max_pairs: 10 });
-    let tsi = t0.elapsed().as_secs_f64();
-    println!("self_intersections: {} pairs in {:.1} ms (BVH build included)", si.count, tsi * 1e3);
+    let si = timed("self_intersections (BVH build included)", || {
+        self_intersections(m, &SelfIntersectOptions { max_pairs: 10 })
+    });
+    println!("  ({} pairs)", si.count);
 
     let mut shifted = m.clone();
     for p in shifted.positions_mut() {
         p.x += 0.1;
     }
-    let t0 = Instant::now();
-    let dr = mesh_distance(m, &shifted, &DistanceOptions::default()).expect("non-empty meshes");
-    let td = t0.elapsed().as_secs_f64();
-    println!(
-        "mesh_distance (A vs A shifted 0.1 mm in x, signed, both directions): {:.1} ms, hausdorff {:.4} mm, mean A->B {:.4} mm",
-        td * 1e3,
-        dr.report.hausdorff,
-        dr.report.a_to_b.mean
-    );
+    let dr = timed("mesh_distance (A vs A shifted 0.1 mm in x, signed, both directions)", || {
+        mesh_distance(m, &shifted, &DistanceOptions::default()).expect("non-empty meshes")
+    });
+    println!("  hausdorff {:.4} mm, mean A->B {:.4} mm", dr.report.hausdorff, dr.report.a_to_b.mean);
 }
 
 fn main() {
     println!("threads: {}", rayon::current_num_threads());
-    if std::env::args().nth(1).as_deref() == Some("closest") {
+    let arg = std::env::args().nth(1);
+    if arg.as_deref() == Some("closest") {
         let m = torus(224, 224, 0.0);
-        let t0 = Instant::now();
-        let bvh = Bvh::build(&m);
-        println!(
-            "100k torus BVH build: {:.1} ms ({} nodes)",
-            t0.elapsed().as_secs_f64() * 1e3,
-            bvh.n_nodes()
-        );
+        let bvh = timed("100k torus BVH build", || Bvh::build(&m));
         bench_closest(&m, &bvh);
         return;
     }
-    bench_mesh("bumpy torus ~100k", &torus(224, 224, 0.0));
     let big = torus(708, 708, 0.0);
     println!("== bumpy torus ~1M: {} triangles", big.n_triangles());
-    let t0 = Instant::now();
-    let bvh = Bvh::build(&big);
-    println!("BVH build: {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-    drop(bvh);
-    let t0 = Instant::now();
-    let si = self_intersections(&big, &SelfIntersectOptions { max_pairs: 10 });
-    println!(
-        "self_intersections: {} pairs in {:.1} ms (BVH build included)",
-        si.count,
-        t0.elapsed().as_secs_f64() * 1e3
-    );
-    if let Some(path) = std::env::args().nth(1) {
+    drop(timed("BVH build", || Bvh::build(&big)));
+    let si = timed("self_intersections (BVH build included)", || {
+        self_intersections(&big, &SelfIntersectOptions { max_pairs: 10 })
+    });
+    println!("  ({} pairs)", si.count);
+    if arg.as_deref() == Some("selfint") {
+        return;
+    }
+    drop(big);
+    bench_mesh("bumpy torus ~100k", &torus(224, 224, 0.0));
+    if let Some(path) = arg {
         match load_obj(&path) {
             Some(m) => bench_mesh(&path, &m),
             None => println!("could not read {path}"),

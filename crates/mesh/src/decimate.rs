@@ -8,12 +8,19 @@
 //! mean squared distance (mm²) to the original face planes, as in meshoptimizer.
 //!
 //! Scheduling follows meshoptimizer's `simplify` (A. Kapoulkine): instead of one global heap,
-//! the work proceeds in passes. Each pass ranks every edge in parallel, sorts the cheap ones, and
-//! greedily collapses them in cost order, skipping an edge when either endpoint already took part
-//! in a collapse during the pass (so each ranking stays exact for the edges that are collapsed),
-//! until the pass has removed its share of triangles or reached 1.5× the cost of the goal-ranked
-//! edge. All topology and flip checks use the current state, so the result is the same as a serial
-//! greedy with this order, independent of the thread count.
+//! the work proceeds in passes. Each pass ranks every edge in parallel, keeps those cheaper than
+//! 1.5× the cost at the goal rank (estimated from a sample), and greedily collapses them in cost
+//! order, skipping an edge when either endpoint already took part in a collapse during the pass (so
+//! every ranking used is exact), until the pass has removed its share of triangles. All topology
+//! and flip checks use the current state.
+//!
+//! For speed the vertices are renumbered along a 32³ grid of spatial blocks (4³ regions of 8³
+//! blocks), so every block's data is contiguous. Large passes visit candidates block by block (cost
+//! order within a block, to 1/128 relative), the 64 regions in parallel: a collapse is made in the
+//! parallel phase only when every vertex it reads or writes lies in its region, and each region
+//! removes at most its share of the pass's triangles; collapses touching two regions are then
+//! made serially in global cost order. So the output does not depend on the number of threads
+//! (checked by a test), and the target count is met exactly when it is reachable.
 //!
 //! Guarantees, for every collapse: the link condition holds (Dey et al. 1999; the common
 //! neighbours of the two endpoints are exactly the vertices opposite the edge), no opposite vertex
@@ -26,7 +33,9 @@
 //! perpendicular constraint quadrics (Garland & Heckbert §6).
 //!
 //! Frame: the output is in the input's frame; internally coordinates are taken relative to the
-//! bounding-box centre, which keeps the quadrics well scaled far from the origin.
+//! bounding-box centre, which keeps the quadrics well scaled far from the origin. Vertices that
+//! were never moved to an optimised point (locked boundary, non-manifold, untouched) are output
+//! with their input coordinates bit for bit. Output vertices follow the internal spatial order.
 
 use crate::smooth::BoundaryPolicy;
 use crate::{MeshError, TriMesh};
@@ -114,6 +123,10 @@ const PLOCK: u32 = 1 << 8;
 const BOUNDARY_WEIGHT: f64 = 10.0;
 /// Largest neighbour list a collapse examines; beyond it the collapse is rejected (topology).
 const MAX_FAN: usize = 96;
+/// A pass collapses edges up to this multiple of the cost at the goal rank (meshoptimizer's 1.5:
+/// many cheap edges are skipped because a neighbour collapsed first, so the bound must be looser
+/// than the goal itself).
+const PASS_COST_FACTOR: f64 = 1.5;
 /// Passes with fewer candidates than this run serially in global cost order.
 const MIN_PARALLEL_CANDIDATES: usize = 20_000;
 /// Spatial blocks per axis for the visiting order of collapses.
@@ -338,6 +351,9 @@ struct State {
     vs: Vec<AtomicU32>,
     /// Within a pass: the vertex each vertex was collapsed into (itself when not collapsed).
     remap: Vec<AtomicU32>,
+    /// The input vertex whose exact position a vertex still has, or `u32::MAX` once it was
+    /// moved to an optimised point (so that unmoved vertices are output bit for bit).
+    origin: Vec<AtomicU32>,
 }
 
 impl State {
@@ -475,6 +491,30 @@ fn greedy(
     out
 }
 
+/// Sorts keys by their upper 32 bits, stably (LSD radix sort, two 16-bit digits). The keys are
+/// generated with their lower 32 bits (the fan slot) increasing, so this equals a full sort of
+/// the `u64` keys, in linear time.
+fn sort_by_high_bits(keys: &mut Vec<u64>, tmp: &mut Vec<u64>) {
+    let mut count = vec![0u32; (1 << 16) + 1];
+    for shift in [32u32, 48] {
+        count.iter_mut().for_each(|c| *c = 0);
+        for &k in keys.iter() {
+            count[((k >> shift) & 0xffff) as usize + 1] += 1;
+        }
+        for i in 0..1 << 16 {
+            count[i + 1] += count[i];
+        }
+        tmp.clear();
+        tmp.resize(keys.len(), 0);
+        for &k in keys.iter() {
+            let c = &mut count[((k >> shift) & 0xffff) as usize];
+            tmp[*c as usize] = k;
+            *c += 1;
+        }
+        std::mem::swap(keys, tmp);
+    }
+}
+
 /// The bits of a non-negative cost as `f32`, which order like the costs.
 #[inline]
 fn cost_bits(c: f64) -> u32 {
@@ -511,6 +551,11 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         None => f64::INFINITY,
     };
     let cos_min = opts.max_normal_change_deg.to_radians().cos().max(0.0);
+    if 3 * t_in as u64 > u32::MAX as u64 {
+        return Err(MeshError::Unsupported(format!(
+            "decimate: {t_in} triangles is more than the 32-bit corner indexing allows (1.4e9)"
+        )));
+    }
 
     let n = mesh.n_vertices();
     let center = mesh.bounding_box().map(|b| b.center()).unwrap_or_else(Point3::origin);
@@ -567,7 +612,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     let vblock: Vec<u16> = old_of_new.par_iter().with_min_len(4096).map(|&o| vblock0[o as usize]).collect();
     drop(pos0);
     drop(vblock0);
-    drop(old_of_new);
     let mut tris: Vec<[u32; 3]> = {
         let renum: Vec<[u32; 3]> = mesh
             .triangles()
@@ -591,10 +635,8 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         sorted
     };
     drop(new_of_old);
-    let t00 = std::time::Instant::now();
     let mut inc = Incidence::new(n);
     inc.rebuild(&tris);
-    let t_inc0 = t00.elapsed().as_secs_f64();
 
     // Classify vertices (parallel, order-independent).
     let cls: Vec<(u8, u32)> =
@@ -649,9 +691,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             }
         }
     }
-    if std::env::var_os("JAWCAD_TRACE").is_some() {
-        eprintln!("setup: inc {:.3} total {:.3}", t_inc0, t00.elapsed().as_secs_f64());
-    }
     // Vertices are numbered region-major, so region r owns the index range
     // [region_start[r], region_start[r + 1]): a region test is two comparisons.
     let region_start: Vec<u32> = {
@@ -661,8 +700,13 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     let st = State {
         pos: pos.iter().flatten().map(|c| AtomicU64::new(c.to_bits())).collect(),
         quad,
-        vs: flags.iter().zip(&valence).map(|(&f, &v)| AtomicU32::new(f as u32 | v.min(0xffff) << 16)).collect(),
+        vs: flags
+            .iter()
+            .zip(&valence)
+            .map(|(&f, &v)| AtomicU32::new(f as u32 | v.min(0xffff) << 16))
+            .collect(),
         remap: (0..n as u32).map(AtomicU32::new).collect(),
+        origin: old_of_new.iter().map(|&o| AtomicU32::new(o)).collect(),
     };
     drop(pos);
     let mut st = st;
@@ -684,15 +728,14 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
 
     let mut full_rank = false;
     let mut order: Vec<u64> = Vec::new();
+    let mut sort_tmp: Vec<u64> = Vec::new();
     let mut spare: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
     let policy = opts.boundary;
     let mut first = true;
     while tris.len() > target && report.passes < 1000 {
-        let tm = std::time::Instant::now();
         if !first {
             inc.rebuild(&tris);
         }
-        let t_inc = tm.elapsed().as_secs_f64();
         first = false;
         report.passes += 1;
         // 1. Candidate edges: fan slot `s` of vertex `a = inc.own[s]` is the edge from `a` to the
@@ -737,11 +780,10 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 limit_bits
             } else {
                 let r = (edge_goal as f64 / est_edges * sample.len() as f64) as usize;
-                let thr = thr_factor() * f32::from_bits(sample[r.min(sample.len() - 1)]) as f64;
+                let thr = PASS_COST_FACTOR * f32::from_bits(sample[r.min(sample.len() - 1)]) as f64;
                 cost_bits(thr).min(limit_bits)
             }
         };
-        let t_edges = tm.elapsed().as_secs_f64();
         // 2. Rank in parallel, keeping the edges under the threshold.
         order.clear();
         {
@@ -768,7 +810,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             full_rank = true;
             continue;
         }
-        let t_rank = tm.elapsed().as_secs_f64();
         // 3. Order. With many candidates, visit them block by block (cost order, to 1/128
         // relative, within each block): far-apart edges do not interact, so this differs from the
         // global order only at block seams, and it keeps the memory the collapses touch in cache.
@@ -782,8 +823,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 *k = (vb[a as usize] as u64) << 48 | c16 << 32 | (*k & 0xffff_ffff);
             });
         }
-        order.par_sort_unstable();
-        let t_sort = tm.elapsed().as_secs_f64();
+        sort_by_high_bits(&mut order, &mut sort_tmp);
         // 4. Greedy collapses: regions in parallel, then the seams between them serially.
         let runs: Vec<GreedyOut> = if blocked {
             let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
@@ -806,17 +846,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
             let mut seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
             seams.par_sort_unstable();
-            let ts = std::time::Instant::now();
-            let nseams = seams.len();
             runs.push(greedy(&st, &inc, &seams, false, None, left, cos_min));
-            if std::env::var_os("JAWCAD_TRACE").is_some() {
-                eprintln!(
-                    "  seams {} in {:.3} s, seam collapses {}",
-                    nseams,
-                    ts.elapsed().as_secs_f64(),
-                    runs.last().map(|r| r.merges.len()).unwrap_or(0)
-                );
-            }
             runs
         } else {
             vec![greedy(&st, &inc, &order, false, None, need, cos_min)]
@@ -833,7 +863,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             }
         }
         report.collapses += pass_collapses;
-        let t_greedy = tm.elapsed().as_secs_f64();
         if pass_collapses == 0 {
             if full_rank {
                 break;
@@ -857,9 +886,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 st.vs[b as usize].fetch_and(!PLOCK, Relaxed);
             }
         }
-        if std::env::var_os("JAWCAD_TRACE").is_some() {
-            eprintln!("pass {} tris {} blocked {} order {} coll {} | inc {:.3} edges {:.3} rank {:.3} sort {:.3} greedy {:.3} apply {:.3}", report.passes, tris.len(), blocked, order.len(), pass_collapses, t_inc, t_edges - t_inc, t_rank - t_edges, t_sort - t_rank, t_greedy - t_sort, tm.elapsed().as_secs_f64() - t_greedy);
-        }
     }
 
     // Compact vertices in index order and return to the input frame.
@@ -873,8 +899,13 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     for (v, u) in used.iter_mut().enumerate() {
         if *u == 0 {
             *u = out_pos.len() as u32;
-            let p = st.pos(v as u32);
-            out_pos.push(Point3::new(p[0] + center.x, p[1] + center.y, p[2] + center.z));
+            let o = st.origin[v].load(Relaxed);
+            if o == u32::MAX {
+                let p = st.pos(v as u32);
+                out_pos.push(Point3::new(p[0] + center.x, p[1] + center.y, p[2] + center.z));
+            } else {
+                out_pos.push(mesh.positions()[o as usize]);
+            }
         }
     }
     for t in &mut tris {
@@ -1032,6 +1063,12 @@ fn try_collapse(
         }
     }
     // Commit.
+    let same = |q: [f64; 3]| q.iter().zip(&p).all(|(x, y)| x.to_bits() == y.to_bits());
+    if same(pa) {
+        st.origin[b as usize].store(st.origin[a as usize].load(Relaxed), Relaxed);
+    } else if !same(pb) {
+        st.origin[b as usize].store(u32::MAX, Relaxed);
+    }
     st.set_pos(b, p);
     let fa = st.flags(a);
     let wb = st.vs[b as usize].load(Relaxed);
@@ -1045,8 +1082,4 @@ fn try_collapse(
     st.remap[a as usize].store(b, Relaxed);
     st.vs[a as usize].fetch_or(PLOCK, Relaxed);
     Ok(nopp)
-}
-
-fn thr_factor() -> f64 {
-    std::env::var("JAWCAD_THR").ok().and_then(|s| s.parse().ok()).unwrap_or(1.5)
 }

@@ -60,7 +60,7 @@ pub fn closest_point_triangle(p: &Point3, a: &Point3, b: &Point3, c: &Point3) ->
         return finish(p, b + (c - b) * w, [0.0, 1.0 - w, w]);
     }
     let denom = va + vb + vc;
-    if !(denom > 0.0) {
+    if denom <= 0.0 || denom.is_nan() {
         // Degenerate (zero-area) triangle whose regions did not resolve: take the best of its edges.
         return degenerate_closest(p, a, b, c);
     }
@@ -80,7 +80,7 @@ fn finish(p: &Point3, q: Point3, barycentric: [f64; 3]) -> TriangleClosest {
 pub fn closest_point_segment(p: &Point3, a: &Point3, b: &Point3) -> (Point3, f64) {
     let ab = b - a;
     let l2 = ab.norm_squared();
-    if !(l2 > 0.0) {
+    if l2 <= 0.0 || l2.is_nan() {
         return (*a, 0.0);
     }
     let t = ((p - a).dot(&ab) / l2).clamp(0.0, 1.0);

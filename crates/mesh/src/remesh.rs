@@ -175,26 +175,33 @@ fn classify(n: usize, tris: &[[u32; 3]], inc: &Inc, input_fixed: &[bool]) -> (Ve
             if fan.is_empty() {
                 return (FIXED, 0);
             }
-            let mut nexts: Vec<u32> = Vec::with_capacity(fan.len());
-            let mut prevs: Vec<u32> = Vec::with_capacity(fan.len());
-            for &t in fan {
-                let (x, y) = next_prev(tris[t as usize], v);
-                nexts.push(x);
-                prevs.push(y);
+            if fan.len() > MAX_FAN {
+                return (FIXED, fan.len() as u32);
             }
+            let mut nexts = [0u32; MAX_FAN];
+            let mut prevs = [0u32; MAX_FAN];
+            for (i, &t) in fan.iter().enumerate() {
+                let (x, y) = next_prev(tris[t as usize], v);
+                nexts[i] = x;
+                prevs[i] = y;
+            }
+            let (nexts, prevs) = (&nexts[..fan.len()], &prevs[..fan.len()]);
             let boundary = nexts.iter().any(|x| !prevs.contains(x));
-            let mut nb: Vec<u32> = nexts.iter().chain(prevs.iter()).copied().collect();
+            let mut nbuf = [0u32; 2 * MAX_FAN];
+            nbuf[..fan.len()].copy_from_slice(nexts);
+            nbuf[fan.len()..2 * fan.len()].copy_from_slice(prevs);
+            let nb = &mut nbuf[..2 * fan.len()];
             nb.sort_unstable();
-            nb.dedup();
+            let distinct = 1 + nb.windows(2).filter(|w| w[0] != w[1]).count();
             // Manifold fan: k triangles and k (closed) or k+1 (open) distinct neighbours.
             let expect = if boundary { fan.len() + 1 } else { fan.len() };
-            if nb.len() != expect {
+            if distinct != expect {
                 f |= FIXED;
             }
             if boundary {
                 f |= BOUNDARY;
             }
-            (f, nb.len() as u32)
+            (f, distinct as u32)
         })
         .unzip()
 }

@@ -67,7 +67,7 @@ pub fn self_intersections_with_bvh(
         return SelfIntersections { count: 0, first_pairs: Vec::new(), degenerate_skipped: 0 };
     }
     // Degeneracy per BVH position.
-    let degenerate: Vec<bool> = bvh.tris.par_iter().map(|t| is_degenerate(t)).collect();
+    let degenerate: Vec<bool> = bvh.tris.par_iter().map(is_degenerate).collect();
     let ctx = Ctx { bvh, tri: mesh.triangles(), degenerate: &degenerate };
     let mut pairs = ctx.self_node(0, 0);
     pairs.par_sort_unstable();

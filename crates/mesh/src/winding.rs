@@ -170,7 +170,15 @@ impl WindingNumber {
                     }
                 }
                 moments[i].t = tt;
-                moments[i].r = ((ml.c - c).norm() + ml.r).max((mr.c - c).norm() + mr.r);
+                // The children's balls bound the corners, and so does the farthest corner of this
+                // node's box; take the tighter of the two (fewer nodes are opened near the surface).
+                let by_children = ((ml.c - c).norm() + ml.r).max((mr.c - c).norm() + mr.r);
+                let far = Vector3::new(
+                    (nd.min[0] - c.x).abs().max((nd.max[0] - c.x).abs()),
+                    (nd.min[1] - c.y).abs().max((nd.max[1] - c.y).abs()),
+                    (nd.min[2] - c.z).abs().max((nd.max[2] - c.z).abs()),
+                );
+                moments[i].r = by_children.min(far.norm());
             }
         }
         let beta = if opts.beta.is_nan() { WindingOptions::default().beta } else { opts.beta.max(1.0) };

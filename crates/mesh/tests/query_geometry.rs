@@ -291,6 +291,48 @@ fn ray_from_sphere_centre_exits_at_radius() {
 }
 
 #[test]
+fn ray_cast_equals_brute_force_nearest_hit() {
+    let m = icosphere(6.0, Point3::new(0.5, 0.0, -1.0), 3);
+    let bvh = Bvh::build(&m);
+    let mut rng = Rng(8);
+    for _ in 0..300 {
+        let o = Point3::from(rng.unit() * (rng.next() * 15.0));
+        let d = rng.unit() * (0.5 + rng.next());
+        let mut best: Option<(f64, u32)> = None;
+        for t in 0..m.n_triangles() {
+            let [a, b, c] = m.triangle(t);
+            if let Some(h) = jawcad_mesh::query::ray_triangle(&o, &d, &a, &b, &c, 0.0, f64::INFINITY) {
+                if best.is_none_or(|(bt, _)| h.t < bt) {
+                    best = Some((h.t, t as u32));
+                }
+            }
+        }
+        let got = bvh.ray_cast(&o, &d, f64::INFINITY).map(|h| (h.t, h.triangle));
+        assert_eq!(got, best);
+    }
+}
+
+#[test]
+fn self_intersections_are_identical_across_thread_counts() {
+    let mut m = icosphere(5.0, Point3::origin(), 3);
+    m.append(&icosphere(4.0, Point3::new(3.0, 0.0, 0.0), 3));
+    let opts = SelfIntersectOptions { max_pairs: 50 };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| self_intersections(&m, &opts));
+    let four = rayon::ThreadPoolBuilder::new()
+        .num_threads(4)
+        .build()
+        .unwrap()
+        .install(|| self_intersections(&m, &opts));
+    assert!(one.count > 0);
+    assert_eq!(one, four);
+    assert!(one.first_pairs.windows(2).all(|w| w[0] < w[1]) && one.first_pairs.iter().all(|(i, j)| i < j));
+}
+
+#[test]
 fn overlapping_box_query_matches_brute_force() {
     let m = icosphere(5.0, Point3::origin(), 3);
     let bvh = Bvh::build(&m);

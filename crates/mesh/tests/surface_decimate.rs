@@ -253,3 +253,88 @@ fn result_is_independent_of_thread_count() {
     };
     assert_eq!(run(1), run(3));
 }
+
+/// Boundary vertices (on an edge used once) of `m`, as exact coordinate triples.
+fn boundary_points(m: &TriMesh) -> Vec<[u64; 3]> {
+    let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in m.triangles() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut v: Vec<[u64; 3]> = count
+        .iter()
+        .filter(|(_, &c)| c == 1)
+        .flat_map(|(&(a, b), _)| [a, b])
+        .map(|i| {
+            let p = m.positions()[i as usize];
+            [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+        })
+        .collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+#[test]
+fn open_hemisphere_keeps_locked_boundary_exactly() {
+    let r = 10.0;
+    let s = icosphere(r, 4);
+    let keep: Vec<[u32; 3]> = s
+        .triangles()
+        .iter()
+        .copied()
+        .filter(|t| t.iter().map(|&i| s.positions()[i as usize].z).sum::<f64>() > 0.0)
+        .collect();
+    let mut h = TriMesh::new(s.positions().to_vec(), keep).unwrap();
+    h.remove_unreferenced_vertices();
+    let b_in = boundary_points(&h);
+    assert!(b_in.len() > 40);
+    let (out, rep) = decimate(&h, &DecimateOptions::to_ratio(0.2)).unwrap();
+    assert!(rep.target_reached, "{rep:?}");
+    assert_eq!(boundary_points(&out), b_in, "the locked boundary changed");
+    for t in 0..out.n_triangles() {
+        let [a, b, c] = out.triangle(t);
+        let n = (b - a).cross(&(c - a)).normalize();
+        let centroid = (a.coords + b.coords + c.coords) / 3.0;
+        assert!(n.dot(&centroid.normalize()) > 0.5, "triangle {t} flipped");
+    }
+}
+
+#[test]
+fn nonmanifold_vertex_is_kept_and_the_rest_decimated() {
+    // Two spheres of radius 5 touching at one shared vertex (a pinch): the pinch vertex is
+    // non-manifold and must stay where it is; both spheres stay closed.
+    let a = icosphere(5.0, 3);
+    let top = a.positions().iter().enumerate().max_by(|x, y| x.1.z.total_cmp(&y.1.z)).map(|x| x.0).unwrap();
+    let bottom =
+        a.positions().iter().enumerate().min_by(|x, y| x.1.z.total_cmp(&y.1.z)).map(|x| x.0).unwrap();
+    let shift = a.positions()[top].z - a.positions()[bottom].z;
+    let n = a.n_vertices() as u32;
+    let mut pos = a.positions().to_vec();
+    pos.extend(a.positions().iter().map(|p| Point3::new(p.x, p.y, p.z + shift)));
+    let mut tris = a.triangles().to_vec();
+    tris.extend(
+        a.triangles().iter().map(|t| t.map(|i| if i as usize == bottom { top as u32 } else { i + n })),
+    );
+    let mut m = TriMesh::new(pos, tris).unwrap();
+    m.remove_unreferenced_vertices();
+    let pinch = Point3::new(0.0, 0.0, 5.0);
+    assert!(m.positions().iter().any(|p| (p - pinch).norm() < 1e-12));
+    let (out, rep) = decimate(&m, &DecimateOptions::to_triangles(400)).unwrap();
+    assert_eq!(rep.nonmanifold_vertices, 1);
+    assert_eq!(out.n_triangles(), 400);
+    assert!(out.positions().iter().any(|p| (p - pinch).norm() < 1e-12), "pinch vertex moved");
+    // Closed: every directed edge has its reverse.
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in out.triangles() {
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    for (&(a, b), &c) in &directed {
+        assert_eq!(c, 1);
+        assert_eq!(directed.get(&(b, a)), Some(&1));
+    }
+}

@@ -1,12 +1,15 @@
 //! Exact welding of triangle-soup corners (STL): corners whose coordinates are bit-identical become
 //! one vertex, and vertices are numbered in order of first appearance in the file.
 //!
-//! Method: a radix-partitioned hash join (Manegold, Boncz & Kersten 2000, "Optimizing main-memory join
-//! on modern hardware"; Balkesen et al. 2013). Corners are partitioned by the top bits of a 64-bit
-//! hash, in parallel over contiguous chunks of the corner list; each partition is then deduplicated
+//! Method: a direct-mapped cache of recent keys per chunk of corners filters the many repeats that
+//! mesh locality gives (neighbouring triangles share corners); the remaining corners, which include
+//! every key's first appearance, go through a radix-partitioned hash join (Manegold, Boncz & Kersten
+//! 2000, "Optimizing main-memory join on modern hardware"; Balkesen et al. 2013): partitioned by the
+//! top bits of a 64-bit hash, in parallel over contiguous chunks, then each partition deduplicated
 //! with its own small, cache-resident open-addressing table, in parallel. Within a partition corners
-//! are visited in ascending corner order, so each key's representative is its first appearance,
-//! whatever the number of threads or chunks: the result is exact and deterministic.
+//! are visited in ascending order, so each key's representative is its first appearance; cache hits
+//! point at an earlier equal corner and are resolved by pointer jumping. The result is exact and the
+//! same whatever the number of threads or chunks.
 
 use rayon::prelude::*;
 
@@ -71,6 +74,8 @@ pub(crate) struct Welded {
 }
 
 const EMPTY: u32 = u32::MAX;
+/// Entries of the per-chunk cache of recent keys (16 bytes each: 1 MiB, resident in L2).
+const CACHE: usize = 1 << 16;
 /// Marks a first appearance once its id is known; corner indices stay below it (callers check).
 const FIRST: u32 = 1 << 31;
 
@@ -91,24 +96,54 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
     let nchunks = (n / (1 << 16)).clamp(1, 64);
     let chunk_len = n.div_ceil(nchunks);
     let nchunks = n.div_ceil(chunk_len);
-    // About 8 Ki corners per partition keeps each table in L2.
-    let bits = ((n / 8192).max(1).ilog2()).min(10);
+
+    // Pass 1, per chunk: a small direct-mapped cache of recent keys catches most repeats (meshes
+    // are written with locality: neighbouring triangles share corners). A hit points the corner at
+    // an EARLIER equal corner of the same chunk; only misses, which include every key's first
+    // appearance, go on to the exact hash join. Hits are resolved by pointer jumping in pass 4.
+    let cache_len = chunk_len.next_power_of_two().clamp(64, CACHE);
+    let mut rep = vec![0u32; n];
+    let misses: Vec<Vec<(K, u32)>> = rep
+        .par_chunks_mut(chunk_len)
+        .enumerate()
+        .map_init(
+            || vec![(K::default(), EMPTY); cache_len],
+            |cache, (ci, out)| {
+                let base = ci * chunk_len;
+                let mut miss = Vec::with_capacity(out.len() / 4);
+                for (j, r) in out.iter_mut().enumerate() {
+                    let c = base + j;
+                    let k = key(c);
+                    let e = &mut cache[(k.hash64() as usize) & (cache_len - 1)];
+                    // Entries from earlier chunks (index below `base`) are stale.
+                    if e.1 != EMPTY && e.1 as usize >= base && e.0 == k {
+                        *r = e.1;
+                    } else {
+                        *e = (k, c as u32);
+                        *r = c as u32;
+                        miss.push((k, c as u32));
+                    }
+                }
+                miss
+            },
+        )
+        .collect();
+    let n_miss: usize = misses.iter().map(Vec::len).sum();
+
+    // Pass 2: partition the misses by the top bits of their hash (about 8 Ki per partition keeps
+    // each table in L2), per chunk, keeping ascending corner order inside each part.
+    let bits = ((n_miss / 8192).max(1).ilog2()).min(10);
     let np = 1usize << bits;
     let part_of = move |h: u64| if bits == 0 { 0 } else { (h >> (64 - bits)) as usize };
-
     struct ChunkParts<K> {
         items: Vec<(K, u32)>,
         offs: Vec<usize>,
     }
-    let chunks: Vec<ChunkParts<K>> = (0..nchunks)
+    let chunks: Vec<ChunkParts<K>> = misses
         .into_par_iter()
-        .map(|ci| {
-            let base = ci * chunk_len;
-            let end = (base + chunk_len).min(n);
+        .map(|miss| {
             let mut offs = vec![0usize; np + 1];
-            // Two passes over the chunk (count, then scatter), decoding keys twice but hashing
-            // once: cheaper than an intermediate array of keys in fresh memory.
-            let parts: Vec<u16> = (base..end).map(|c| part_of(key(c).hash64()) as u16).collect();
+            let parts: Vec<u16> = miss.iter().map(|(k, _)| part_of(k.hash64()) as u16).collect();
             for &p in &parts {
                 offs[p as usize + 1] += 1;
             }
@@ -116,23 +151,22 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
                 offs[p + 1] += offs[p];
             }
             let mut cursor = offs.clone();
-            let mut items = vec![(K::default(), 0u32); end - base];
-            for (c, &p) in (base..end).zip(&parts) {
+            let mut items = vec![(K::default(), 0u32); miss.len()];
+            for (it, &p) in miss.into_iter().zip(&parts) {
                 let slot = &mut cursor[p as usize];
-                items[*slot] = (key(c), c as u32);
+                items[*slot] = it;
                 *slot += 1;
             }
             ChunkParts { items, offs }
         })
         .collect();
 
-    // Per partition: the representative (first corner) of each member, in member order.
+    // Pass 3, per partition: the representative (first corner) of each member, in member order.
     let reps: Vec<Vec<u32>> = (0..np)
         .into_par_iter()
         .map_init(Vec::new, |table: &mut Vec<(K, u32)>, p| {
             let total: usize = chunks.iter().map(|c| c.offs[p + 1] - c.offs[p]).sum();
-            // Closed meshes have about one vertex per six corners; the table grows if needed.
-            let mut cap = (total / 2).next_power_of_two().max(64);
+            let mut cap = (2 * total).next_power_of_two().max(64);
             table.clear();
             table.resize(cap, (K::default(), EMPTY));
             let mut used = 0usize;
@@ -182,8 +216,9 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
         }
     }
 
-    // Back to corner order: each chunk fills its own range.
-    let mut rep = vec![0u32; n];
+    // Pass 4, per chunk: misses take their first appearance from the join; then, in ascending
+    // order, each hit takes the (already final) representative of the earlier corner it points at,
+    // which lies in the same chunk.
     rep.par_chunks_mut(chunk_len).enumerate().for_each(|(ci, out)| {
         let base = ci * chunk_len;
         let c = &chunks[ci];
@@ -192,6 +227,12 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
             let s = starts[ci * np + p];
             for (it, &r) in items.iter().zip(&reps[p][s..s + items.len()]) {
                 out[it.1 as usize - base] = r;
+            }
+        }
+        for j in 0..out.len() {
+            let r = out[j] as usize;
+            if r >= base && r < base + j {
+                out[j] = out[r - base];
             }
         }
     });
@@ -266,6 +307,13 @@ mod tests {
         let (first, voc) = reference(&keys);
         assert_eq!(w.first_corner, first);
         assert_eq!(w.triangles.concat(), voc);
+        // Strong locality (most corners hit the cache of recent keys), across chunk boundaries.
+        let local: Vec<[u32; 3]> =
+            (0..600_000u32).map(|c| [(c / 3 + (c % 3) * 1200) / 2, 0, (c / 3000) % 2]).collect();
+        let wl = weld(&local);
+        let (first_l, voc_l) = reference(&local);
+        assert_eq!(wl.first_corner, first_l);
+        assert_eq!(wl.triangles.concat(), voc_l);
         // The same result on one thread as on several.
         let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let w1 = pool.install(|| weld(&keys));

@@ -170,7 +170,8 @@ pub(crate) fn read_entry(b: &[u8], e: &Entry) -> Result<Vec<u8>, ZipError> {
         8 => {
             // Deflate cannot expand more than 1032:1, so a larger declared size is a lie.
             let cap = e.usize.min(e.csize.saturating_mul(1032) + 1024);
-            let mut out = Vec::with_capacity(cap.min(1 << 28) as usize);
+            // Start modestly (XML deflates about 4-10:1) and let the vector grow with real data.
+            let mut out = Vec::with_capacity(cap.min(e.csize.saturating_mul(8) + 4096).min(1 << 26) as usize);
             DeflateDecoder::new(data)
                 .take(cap + 1)
                 .read_to_end(&mut out)

@@ -3,10 +3,10 @@
 //! dentine) sitting in the alveolar ridge, a linear partial-volume ramp and Gaussian noise.
 //!
 //! Method: each voxel centre is classified by signed distances (the same [`MandibleSdf`] as the mesh
-//! phantom, sampled exactly within the cortical band by [`crate::grid`]), and tissues are composited
-//! in order (air → soft tissue → cortical → cancellous → dentine → enamel) with coverage
-//! `clamp(0.5 − d / v, 0, 1)` for a voxel of size `v` — a box-filter partial-volume model
-//! (the coverage of a voxel by a half-space at distance `d` from its centre). Noise: independent
+//! phantom, sampled exactly within the cortical band by a two-level narrow-band sampler), and
+//! tissues are composited in order (air → soft tissue → cortical → cancellous → dentine → enamel)
+//! with coverage `clamp(0.5 − d / v, 0, 1)` for a voxel of size `v` — a box-filter partial-volume
+//! model (the coverage of a voxel by a half-space at distance `d` from its centre). Noise: independent
 //! Gaussian per voxel ([`crate::noise`], counter-based, so the result does not depend on threads).
 //!
 //! Values (defaults, HU): air −1000; soft tissue +40 (muscle/fat mix); cortical bone +1500 (adult

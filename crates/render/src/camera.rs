@@ -186,12 +186,11 @@ pub(crate) struct ScreenVertex {
 impl Camera {
     /// Fits a camera to `points` (all layers' vertices) inside the plot area `[x0, x1] × [y0, y1]`
     /// (samples). `bbox` is their bounding box.
-    #[allow(clippy::too_many_arguments)]
-    pub fn fit<'a>(
+    pub fn fit(
         view: &View,
         projection: &Projection,
         bbox: &Aabb,
-        points: &[&'a [Point3]],
+        points: &[&[Point3]],
         area: [f64; 4],
         margin: f64,
     ) -> Result<Camera, RenderError> {

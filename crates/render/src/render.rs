@@ -25,7 +25,8 @@ use serde::{Deserialize, Serialize};
 pub const MAX_SIDE_PX: u32 = 16384;
 /// The largest accepted supersampling factor.
 pub const MAX_SUPERSAMPLE: u32 = 4;
-/// The most samples (`width · height · supersample²`) one render allocates (12 bytes each).
+/// The most samples (`width · height · supersample²`) one render allocates (11 bytes each: an 8-byte
+/// depth-and-triangle key and 3 bytes of colour), so at most about 3 GB.
 pub const MAX_SAMPLES: u64 = 1 << 28;
 
 // Shading style (not tolerances): ambient and diffuse weights of the base colour, the highlight's weight
@@ -655,4 +656,36 @@ fn draw_transparent(
             });
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use jawcad_core::Point3;
+
+    #[test]
+    fn parallel_vertex_normals_equal_the_serial_ones_bit_for_bit() {
+        // A bumpy grid (shared vertices, varied normals) against jawcad-mesh's serial accumulation.
+        let n = 40u32;
+        let pos: Vec<Point3> = (0..n * n)
+            .map(|k| {
+                let (i, j) = ((k % n) as f64, (k / n) as f64);
+                Point3::new(i, j, (0.3 * i).sin() * (0.2 * j).cos())
+            })
+            .collect();
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = j * n + i;
+                tris.push([a, a + 1, a + n + 1]);
+                tris.push([a, a + n + 1, a + n]);
+            }
+        }
+        let m = TriMesh::new(pos, tris).unwrap();
+        let reference = m.vertex_normals();
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            assert_eq!(pool.install(|| vertex_normals(&m)), reference, "{threads} threads");
+        }
+    }
 }
