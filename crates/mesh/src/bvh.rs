@@ -266,10 +266,32 @@ struct Prim {
 struct Bin {
     min: [f64; 3],
     max: [f64; 3],
+    cmin: [f64; 3],
+    cmax: [f64; 3],
     n: u32,
 }
 
-const EMPTY_BIN: Bin = Bin { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3], n: 0 };
+const EMPTY_BIN: Bin = Bin {
+    min: [f64::INFINITY; 3],
+    max: [f64::NEG_INFINITY; 3],
+    cmin: [f64::INFINITY; 3],
+    cmax: [f64::NEG_INFINITY; 3],
+    n: 0,
+};
+
+/// Box of a range's triangles and box of their centroids: `(min, max, cmin, cmax)`.
+type Bounds = ([f64; 3], [f64; 3], [f64; 3], [f64; 3]);
+
+/// Union of the bounds held by `bins`.
+fn bins_bounds(bins: &[Bin]) -> Bounds {
+    let mut b: Bounds =
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3], [f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for bin in bins {
+        grow(&mut b.0, &mut b.1, &bin.min, &bin.max);
+        grow(&mut b.2, &mut b.3, &bin.cmin, &bin.cmax);
+    }
+    b
+}
 
 #[inline(always)]
 fn half_area(min: &[f64; 3], max: &[f64; 3]) -> f64 {
@@ -291,7 +313,7 @@ fn grow(min: &mut [f64; 3], max: &mut [f64; 3], bmin: &[f64; 3], bmax: &[f64; 3]
 }
 
 /// Bounds of a range: box of the triangles and box of their centroids.
-fn range_bounds(prims: &[Prim]) -> ([f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
+fn range_bounds(prims: &[Prim]) -> Bounds {
     let mut min = [f64::INFINITY; 3];
     let mut max = [f64::NEG_INFINITY; 3];
     let mut cmin = [f64::INFINITY; 3];
@@ -303,11 +325,56 @@ fn range_bounds(prims: &[Prim]) -> ([f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
     (min, max, cmin, cmax)
 }
 
-/// Decides how to split `prims` (SAH), partitions it in place and returns the split position, or
-/// `None` for a leaf. Also returns the node's box.
-fn split_range(prims: &mut [Prim], pad: f64) -> (Node, Option<usize>) {
+/// The best SAH split of `prims` along axis `k` with 16 bins: (cost, bins on the left, bounds of the
+/// left and right halves), or `None` when every centroid falls in one bin.
+fn sah_axis(prims: &[Prim], k: usize, c0: f64, scale: f64) -> Option<(f64, usize, Bounds, Bounds)> {
     let n = prims.len();
-    let (mut min, mut max, cmin, cmax) = range_bounds(prims);
+    let mut bins = [EMPTY_BIN; N_BINS];
+    for p in prims {
+        let b = (((p.c[k] - c0) * scale) as usize).min(N_BINS - 1);
+        let bin = &mut bins[b];
+        bin.n += 1;
+        grow(&mut bin.min, &mut bin.max, &p.min, &p.max);
+        grow(&mut bin.cmin, &mut bin.cmax, &p.c, &p.c);
+    }
+    let mut right_cost = [0.0f64; N_BINS];
+    let mut rmin = [f64::INFINITY; 3];
+    let mut rmax = [f64::NEG_INFINITY; 3];
+    let mut rn = 0u32;
+    for b in (1..N_BINS).rev() {
+        let bin = &bins[b];
+        grow(&mut rmin, &mut rmax, &bin.min, &bin.max);
+        rn += bin.n;
+        right_cost[b] = half_area(&rmin, &rmax) * rn as f64;
+    }
+    let mut lmin = [f64::INFINITY; 3];
+    let mut lmax = [f64::NEG_INFINITY; 3];
+    let mut ln = 0u32;
+    let mut best: Option<(f64, usize)> = None;
+    for b in 0..N_BINS - 1 {
+        let bin = &bins[b];
+        grow(&mut lmin, &mut lmax, &bin.min, &bin.max);
+        ln += bin.n;
+        if ln == 0 || ln as usize == n {
+            continue;
+        }
+        let cost = half_area(&lmin, &lmax) * ln as f64 + right_cost[b + 1];
+        if best.is_none_or(|(c, _)| cost < c) {
+            best = Some((cost, b + 1));
+        }
+    }
+    best.map(|(cost, l)| (cost, l, bins_bounds(&bins[..l]), bins_bounds(&bins[l..])))
+}
+
+/// A split: position and the bounds of both halves.
+type Split = Option<(usize, Bounds, Bounds)>;
+
+/// Decides how to split `prims` with bounds `bounds` (SAH), partitions it in place and returns the
+/// split position with the halves' bounds (taken from the bins, so no extra pass), or `None` for a
+/// leaf. Also returns the node's box.
+fn split_range(prims: &mut [Prim], bounds: Bounds, pad: f64) -> (Node, Split) {
+    let n = prims.len();
+    let (mut min, mut max, cmin, cmax) = bounds;
     let area = half_area(&min, &max);
     for k in 0..3 {
         min[k] -= pad;
@@ -318,58 +385,24 @@ fn split_range(prims: &mut [Prim], pad: f64) -> (Node, Option<usize>) {
         return (leaf, None);
     }
     // Binned SAH along the axis of largest centroid extent (all three axes for tiny ranges).
-    let mut best: Option<(f64, usize, usize)> = None; // (cost, axis, bins on the left)
-    let mut bins = [[EMPTY_BIN; N_BINS]; 3];
+    let mut best: Option<(f64, usize, usize, Bounds, Bounds)> = None; // (cost, axis, left bins, ..)
     let mut scale = [0.0; 3];
     let widest = (0..3).fold(0, |w, k| if cmax[k] - cmin[k] > cmax[w] - cmin[w] { k } else { w });
     for k in 0..3 {
         let ext = cmax[k] - cmin[k];
         let used = n <= SINGLE_AXIS_MIN || k == widest;
         scale[k] = if ext > 0.0 && used { N_BINS as f64 / ext } else { 0.0 };
-    }
-    for p in prims.iter() {
-        for k in 0..3 {
-            if scale[k] == 0.0 {
-                continue;
-            }
-            let b = (((p.c[k] - cmin[k]) * scale[k]) as usize).min(N_BINS - 1);
-            let bin = &mut bins[k][b];
-            bin.n += 1;
-            grow(&mut bin.min, &mut bin.max, &p.min, &p.max);
-        }
-    }
-    for k in 0..3 {
         if scale[k] == 0.0 {
             continue;
         }
-        let mut right_cost = [0.0f64; N_BINS];
-        let mut rmin = [f64::INFINITY; 3];
-        let mut rmax = [f64::NEG_INFINITY; 3];
-        let mut rn = 0u32;
-        for b in (1..N_BINS).rev() {
-            let bin = &bins[k][b];
-            grow(&mut rmin, &mut rmax, &bin.min, &bin.max);
-            rn += bin.n;
-            right_cost[b] = half_area(&rmin, &rmax) * rn as f64;
-        }
-        let mut lmin = [f64::INFINITY; 3];
-        let mut lmax = [f64::NEG_INFINITY; 3];
-        let mut ln = 0u32;
-        for b in 0..N_BINS - 1 {
-            let bin = &bins[k][b];
-            grow(&mut lmin, &mut lmax, &bin.min, &bin.max);
-            ln += bin.n;
-            if ln == 0 || ln as usize == n {
-                continue;
-            }
-            let cost = half_area(&lmin, &lmax) * ln as f64 + right_cost[b + 1];
-            if best.is_none_or(|(c, _, _)| cost < c) {
-                best = Some((cost, k, b + 1));
+        if let Some((cost, left_bins, lb, rb)) = sah_axis(prims, k, cmin[k], scale[k]) {
+            if best.as_ref().is_none_or(|b| cost < b.0) {
+                best = Some((cost, k, left_bins, lb, rb));
             }
         }
     }
     match best {
-        Some((cost, axis, left_bins)) => {
+        Some((cost, axis, left_bins, lb, rb)) => {
             let split_cost = TRAVERSAL_COST * area + cost;
             if n <= MAX_LEAF && split_cost >= area * n as f64 {
                 return (leaf, None);
@@ -377,14 +410,16 @@ fn split_range(prims: &mut [Prim], pad: f64) -> (Node, Option<usize>) {
             let (c0, s) = (cmin[axis], scale[axis]);
             let goes_left = |p: &Prim| ((((p.c[axis] - c0) * s) as usize).min(N_BINS - 1)) < left_bins;
             let mid = partition(prims, goes_left);
-            (leaf, Some(mid))
+            (leaf, Some((mid, lb, rb)))
         }
         None => {
             // All centroids coincide: halve by position (only reached for n > MIN_SPLIT).
             if n <= MAX_LEAF {
                 (leaf, None)
             } else {
-                (leaf, Some(n / 2))
+                let m = n / 2;
+                let (lb, rb) = (range_bounds(&prims[..m]), range_bounds(&prims[m..]));
+                (leaf, Some((m, lb, rb)))
             }
         }
     }
@@ -407,24 +442,24 @@ fn partition(idx: &mut [Prim], left: impl Fn(&Prim) -> bool) -> usize {
 
 /// Builds the subtree of `idx` (positions `base ..` of the BVH order) on one thread. The returned
 /// nodes have their root at 0 and child indices relative to it.
-fn build_seq(idx: &mut [Prim], base: usize, pad: f64) -> Vec<Node> {
+fn build_seq(idx: &mut [Prim], bounds: Bounds, base: usize, pad: f64) -> Vec<Node> {
     let mut out = Vec::with_capacity(2 * idx.len() / 3 + 1);
     out.push(Node { min: [0.0; 3], max: [0.0; 3], index: 0, count: 0 });
-    let mut todo: Vec<(usize, usize, usize)> = vec![(0, 0, idx.len())];
-    while let Some((node, s, e)) = todo.pop() {
-        let (mut nd, split) = split_range(&mut idx[s..e], pad);
+    let mut todo: Vec<(usize, usize, usize, Bounds)> = vec![(0, 0, idx.len(), bounds)];
+    while let Some((node, s, e, b)) = todo.pop() {
+        let (mut nd, split) = split_range(&mut idx[s..e], b, pad);
         match split {
             None => {
                 nd.index = (base + s) as u32;
             }
-            Some(m) => {
+            Some((m, lb, rb)) => {
                 let l = out.len();
                 out.push(nd);
                 out.push(nd);
                 nd.index = l as u32;
                 nd.count = 0;
-                todo.push((l + 1, s + m, e));
-                todo.push((l, s, s + m));
+                todo.push((l + 1, s + m, e, rb));
+                todo.push((l, s, s + m, lb));
             }
         }
         out[node] = nd;
@@ -434,17 +469,17 @@ fn build_seq(idx: &mut [Prim], base: usize, pad: f64) -> Vec<Node> {
 
 /// Builds in parallel: large ranges are split here and their halves built with `rayon::join`; the
 /// result is the same node array a sequential build of the same splits gives, up to layout.
-fn build_par(idx: &mut [Prim], base: usize, pad: f64) -> Vec<Node> {
+fn build_par(idx: &mut [Prim], bounds: Bounds, base: usize, pad: f64) -> Vec<Node> {
     if idx.len() < PAR_BUILD_MIN {
-        return build_seq(idx, base, pad);
+        return build_seq(idx, bounds, base, pad);
     }
-    let (mut root, split) = split_range(idx, pad);
-    let Some(m) = split else {
+    let (mut root, split) = split_range(idx, bounds, pad);
+    let Some((m, lb, rb)) = split else {
         root.index = base as u32;
         return vec![root];
     };
     let (li, ri) = idx.split_at_mut(m);
-    let (l, r) = rayon::join(|| build_par(li, base, pad), || build_par(ri, base + m, pad));
+    let (l, r) = rayon::join(|| build_par(li, lb, base, pad), || build_par(ri, rb, base + m, pad));
     // Layout: [root, l.root, r.root, l.rest.., r.rest..].
     let mut out = Vec::with_capacity(1 + l.len() + r.len());
     root.index = 1;
@@ -528,7 +563,8 @@ impl Bvh {
             })
             .collect();
         let mut prims = prims;
-        let nodes = build_par(&mut prims, 0, pad);
+        let bounds = range_bounds(&prims);
+        let nodes = build_par(&mut prims, bounds, 0, pad);
         let idx: Vec<u32> = prims.iter().map(|p| p.id).collect();
         drop(prims);
         let tris: Vec<[Point3; 3]> = idx

@@ -580,13 +580,15 @@ pub fn check_with(
 
     let mut component_reports = Vec::with_capacity(nc);
     let mut genus_sum: Option<u32> = Some(0);
-    let mut euler = 0i64;
+    // The mesh's Euler characteristic counts every referenced vertex once (V − E + F), as usual; a vertex
+    // where components touch belongs to each component's own χ, which is what the genus uses.
+    let euler = (mesh.n_vertices() - unreferenced_vertices) as i64 - topo.n_edges() as i64
+        + (nt - topo.index_degenerate_triangles()) as i64;
     let mut all_closed = nc > 0;
     let mut all_outward = true;
     for ci in 0..nc {
         let f = comps.triangle_counts[ci] as i64;
         let chi = c_vertices[ci] as i64 - c_edges[ci] as i64 + f;
-        euler += chi;
         let b = c_loops[ci] as i64;
         let genus = if !c_bad[ci] && c_loop_edges[ci] == c_boundary[ci] {
             let twice_g = 2 - chi - b;

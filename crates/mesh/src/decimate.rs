@@ -127,6 +127,9 @@ const MAX_FAN: usize = 96;
 /// many cheap edges are skipped because a neighbour collapsed first, so the bound must be looser
 /// than the goal itself).
 const PASS_COST_FACTOR: f64 = 1.5;
+/// Vertex ranges of the incidence rebuild (a fixed number, so work splits the same way on any
+/// machine; the result does not depend on it anyway).
+const REBUILD_PARTS: usize = 4;
 /// Passes with fewer candidates than this run serially in global cost order.
 const MIN_PARALLEL_CANDIDATES: usize = 20_000;
 /// Spatial blocks per axis for the visiting order of collapses.
@@ -249,28 +252,73 @@ impl Incidence {
         Incidence { off: vec![0; n + 1], fan: Vec::new(), own: Vec::new(), cursor: vec![0; n] }
     }
 
+    /// Rebuilds from `tris`. Work is split by vertex range (each part scans all triangles and
+    /// writes only its own vertices' rows), so every fan lists its triangles in triangle order
+    /// whatever the number of parts: the result is identical to a serial build.
     fn rebuild(&mut self, tris: &[[u32; 3]]) {
         let n = self.cursor.len();
-        self.off.iter_mut().for_each(|o| *o = 0);
-        for t in tris {
-            for &v in t {
-                self.off[v as usize + 1] += 1;
+        let parts = REBUILD_PARTS.min(n.max(1));
+        let bounds: Vec<usize> = (0..=parts).map(|i| i * n / parts).collect();
+        // Counts, into off[v + 1].
+        {
+            let mut rest = &mut self.off[1..];
+            let mut chunks = Vec::with_capacity(parts);
+            for i in 0..parts {
+                let (c, r) = rest.split_at_mut(bounds[i + 1] - bounds[i]);
+                chunks.push((bounds[i] as u32, c));
+                rest = r;
             }
+            chunks.into_par_iter().for_each(|(lo, c)| {
+                c.iter_mut().for_each(|x| *x = 0);
+                let hi = lo + c.len() as u32;
+                for t in tris {
+                    for &v in t {
+                        if v >= lo && v < hi {
+                            c[(v - lo) as usize] += 1;
+                        }
+                    }
+                }
+            });
         }
+        self.off[0] = 0;
         for i in 0..n {
             self.off[i + 1] += self.off[i];
         }
+        let total = self.off[n] as usize;
+        self.fan.resize(total, [0, 0]);
+        self.own.resize(total, 0);
         self.cursor.copy_from_slice(&self.off[..n]);
-        self.fan.resize(self.off[n] as usize, [0, 0]);
-        self.own.resize(self.off[n] as usize, 0);
-        for t in tris {
-            for k in 0..3 {
-                let c = &mut self.cursor[t[k] as usize];
-                self.fan[*c as usize] = [t[(k + 1) % 3], t[(k + 2) % 3]];
-                self.own[*c as usize] = t[k];
-                *c += 1;
-            }
+        let off = &self.off;
+        let mut fan_rest = self.fan.as_mut_slice();
+        let mut own_rest = self.own.as_mut_slice();
+        let mut cur_rest = self.cursor.as_mut_slice();
+        let mut chunks = Vec::with_capacity(parts);
+        for i in 0..parts {
+            let (lo, hi) = (bounds[i], bounds[i + 1]);
+            let len = (off[hi] - off[lo]) as usize;
+            let (f, fr) = fan_rest.split_at_mut(len);
+            let (o, or) = own_rest.split_at_mut(len);
+            let (c, cr) = cur_rest.split_at_mut(hi - lo);
+            chunks.push((lo as u32, off[lo], f, o, c));
+            fan_rest = fr;
+            own_rest = or;
+            cur_rest = cr;
         }
+        chunks.into_par_iter().for_each(|(lo, base, f, o, c)| {
+            let hi = lo + c.len() as u32;
+            for t in tris {
+                for k in 0..3 {
+                    let v = t[k];
+                    if v >= lo && v < hi {
+                        let slot = &mut c[(v - lo) as usize];
+                        let at = (*slot - base) as usize;
+                        f[at] = [t[(k + 1) % 3], t[(k + 2) % 3]];
+                        o[at] = v;
+                        *slot += 1;
+                    }
+                }
+            }
+        });
     }
 
     #[inline]
@@ -698,15 +746,19 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         (0..=N_REGIONS).map(|r| vblock.partition_point(|&b| b / per_region < r as u16) as u32).collect()
     };
     let st = State {
-        pos: pos.iter().flatten().map(|c| AtomicU64::new(c.to_bits())).collect(),
+        pos: pos
+            .par_iter()
+            .with_min_len(4096)
+            .flat_map_iter(|p| p.map(|c| AtomicU64::new(c.to_bits())))
+            .collect(),
         quad,
         vs: flags
             .iter()
             .zip(&valence)
             .map(|(&f, &v)| AtomicU32::new(f as u32 | v.min(0xffff) << 16))
             .collect(),
-        remap: (0..n as u32).map(AtomicU32::new).collect(),
-        origin: old_of_new.iter().map(|&o| AtomicU32::new(o)).collect(),
+        remap: (0..n as u32).into_par_iter().with_min_len(4096).map(AtomicU32::new).collect(),
+        origin: old_of_new.par_iter().with_min_len(4096).map(|&o| AtomicU32::new(o)).collect(),
     };
     drop(pos);
     let mut st = st;

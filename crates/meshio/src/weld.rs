@@ -115,8 +115,9 @@ pub(crate) fn weld_with<K: WeldKey>(n: usize, key: impl Fn(usize) -> K + Sync) -
                     let c = base + j;
                     let k = key(c);
                     let e = &mut cache[(k.hash64() as usize) & (cache_len - 1)];
-                    // Entries from earlier chunks (index below `base`) are stale.
-                    if e.1 != EMPTY && e.1 as usize >= base && e.0 == k {
+                    // The cache is reused across chunks in whatever order rayon runs them: only
+                    // entries of this chunk, already visited (index in base..c), are valid.
+                    if (base..c).contains(&(e.1 as usize)) && e.0 == k {
                         *r = e.1;
                     } else {
                         *e = (k, c as u32);
