@@ -174,23 +174,23 @@ pub struct ConvertArgs {
 /// Runs a mesh subcommand.
 pub fn run(cmd: MeshCommand, ctx: &Ctx) -> Result<()> {
     match cmd {
-        MeshCommand::Check(a) => run_check(a),
-        MeshCommand::Repair(a) => run_repair(a),
-        MeshCommand::Distance(a) => run_distance(a),
-        MeshCommand::Smooth(a) => run_smooth(a),
+        MeshCommand::Check(a) => run_check(a, ctx),
+        MeshCommand::Repair(a) => run_repair(a, ctx),
+        MeshCommand::Distance(a) => run_distance(a, ctx),
+        MeshCommand::Smooth(a) => run_smooth(a, ctx),
         MeshCommand::Decimate(a) => run_decimate(a, ctx),
-        MeshCommand::Remesh(a) => run_remesh(a),
+        MeshCommand::Remesh(a) => run_remesh(a, ctx),
         MeshCommand::Convert(a) => {
-            let (m, prov) = load(&a.input, "mesh convert", serde_json::json!({}))?;
+            let (m, prov) = load(&a.input, "mesh convert", serde_json::json!({}), ctx)?;
             save(&a.output, &m, &prov)
         }
     }
 }
 
 /// Reads a mesh and starts its provenance record.
-pub fn load(path: &Path, operation: &str, params: serde_json::Value) -> Result<(TriMesh, Provenance)> {
+pub fn load(path: &Path, operation: &str, params: serde_json::Value, ctx: &Ctx) -> Result<(TriMesh, Provenance)> {
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let mesh = jawcad_meshio::read_mesh_bytes(&bytes, &path.display().to_string(), None)?;
+    let mesh = ctx.stage("read", || jawcad_meshio::read_mesh_bytes(&bytes, &path.display().to_string(), None))?;
     let prov = Provenance::new(operation, params).with_input(&path.display().to_string(), &bytes);
     Ok((mesh, prov))
 }
@@ -208,9 +208,9 @@ pub fn save_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     Ok(())
 }
 
-fn run_check(a: CheckArgs) -> Result<()> {
+fn run_check(a: CheckArgs, ctx: &Ctx) -> Result<()> {
     let params = serde_json::json!({ "max_pairs": a.max_pairs, "self_intersections": !a.no_self_intersections });
-    let (mesh, prov) = load(&a.file, "mesh check", params)?;
+    let (mesh, prov) = load(&a.file, "mesh check", params, ctx)?;
     let opts = check::CheckOptions {
         max_intersection_pairs: a.max_pairs,
         self_intersections: if a.no_self_intersections {
@@ -219,7 +219,7 @@ fn run_check(a: CheckArgs) -> Result<()> {
             check::SelfIntersectionMode::Check
         },
     };
-    let report = check::check(&mesh, &opts);
+    let report = ctx.stage("check", || check::check(&mesh, &opts));
     if a.json {
         let doc = serde_json::json!({ "file": a.file.display().to_string(), "report": report, "provenance": prov });
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -233,7 +233,7 @@ fn run_check(a: CheckArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_repair(a: RepairArgs) -> Result<()> {
+fn run_repair(a: RepairArgs, ctx: &Ctx) -> Result<()> {
     let opts = repair::RepairOptions {
         weld: match a.weld_tolerance {
             Some(t) => repair::WeldMode::Tolerance(t),
@@ -248,8 +248,8 @@ fn run_repair(a: RepairArgs) -> Result<()> {
         "weld_tolerance_mm": a.weld_tolerance, "min_component_triangles": a.min_component_triangles,
         "min_component_area_mm2": a.min_component_area, "max_hole_diameter_mm": a.max_hole_diameter,
     });
-    let (mesh, prov) = load(&a.input, "mesh repair", params)?;
-    let (out, report) = repair::repair(&mesh, &opts).with_context(|| format!("{}", a.input.display()))?;
+    let (mesh, prov) = load(&a.input, "mesh repair", params, ctx)?;
+    let (out, report) = ctx.stage("repair", || repair::repair(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
     if out.is_empty() {
         bail!("{}: nothing is left after repair (every triangle was degenerate or removed)", a.input.display());
     }
@@ -261,17 +261,17 @@ fn run_repair(a: RepairArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_distance(a: DistanceArgs) -> Result<()> {
+fn run_distance(a: DistanceArgs, ctx: &Ctx) -> Result<()> {
     let params = serde_json::json!({ "signed": a.signed });
-    let (ma, prov) = load(&a.a, "mesh distance", params)?;
-    let (mb, prov_b) = load(&a.b, "mesh distance", serde_json::json!({}))?;
+    let (ma, prov) = load(&a.a, "mesh distance", params, ctx)?;
+    let (mb, prov_b) = load(&a.b, "mesh distance", serde_json::json!({}), ctx)?;
     let mut prov = prov;
     prov.inputs.extend(prov_b.inputs);
     let opts = distance::DistanceOptions {
         sign: if a.signed { distance::SignMode::WindingNumber } else { distance::SignMode::Unsigned },
         ..Default::default()
     };
-    let result = distance::mesh_distance(&ma, &mb, &opts)
+    let result = ctx.stage("distance", || distance::mesh_distance(&ma, &mb, &opts))
         .with_context(|| format!("{} vs {}", a.a.display(), a.b.display()))?;
     if let Some(p) = &a.output_a {
         let mut m = ma.clone();
@@ -321,7 +321,7 @@ fn print_distance(a: &DistanceArgs, r: &distance::DistanceReport) {
     println!("Hausdorff distance: {:.4} mm", r.hausdorff);
 }
 
-fn run_smooth(a: SmoothArgs) -> Result<()> {
+fn run_smooth(a: SmoothArgs, ctx: &Ctx) -> Result<()> {
     let opts = smooth::TaubinOptions {
         iterations: a.iterations,
         lambda: a.lambda,
@@ -331,12 +331,12 @@ fn run_smooth(a: SmoothArgs) -> Result<()> {
     };
     let params = serde_json::json!({ "iterations": a.iterations, "lambda": a.lambda, "mu": a.mu,
         "max_displacement_mm": a.max_displacement });
-    let (mesh, prov) = load(&a.input, "mesh smooth", params)?;
-    let out = smooth::taubin_smooth(&mesh, &opts).with_context(|| format!("{}", a.input.display()))?;
+    let (mesh, prov) = load(&a.input, "mesh smooth", params, ctx)?;
+    let out = ctx.stage("smooth", || smooth::taubin_smooth(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)
 }
 
-fn run_decimate(a: DecimateArgs, _ctx: &Ctx) -> Result<()> {
+fn run_decimate(a: DecimateArgs, ctx: &Ctx) -> Result<()> {
     let target = match (a.triangles, a.ratio) {
         (Some(n), _) => decimate::DecimateTarget::Triangles(n),
         (None, Some(r)) => decimate::DecimateTarget::Ratio(r),
@@ -344,8 +344,8 @@ fn run_decimate(a: DecimateArgs, _ctx: &Ctx) -> Result<()> {
     };
     let opts = decimate::DecimateOptions { target, max_error_mm: a.max_error, ..decimate::DecimateOptions::to_ratio(1.0) };
     let params = serde_json::json!({ "triangles": a.triangles, "ratio": a.ratio, "max_error_mm": a.max_error });
-    let (mesh, prov) = load(&a.input, "mesh decimate", params)?;
-    let (out, report) = decimate::decimate(&mesh, &opts).with_context(|| format!("{}", a.input.display()))?;
+    let (mesh, prov) = load(&a.input, "mesh decimate", params, ctx)?;
+    let (out, report) = ctx.stage("decimate", || decimate::decimate(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)?;
     if let Some(r) = &a.report {
         save_json(r, &serde_json::json!({ "report": report, "provenance": prov }))?;
@@ -353,7 +353,7 @@ fn run_decimate(a: DecimateArgs, _ctx: &Ctx) -> Result<()> {
     Ok(())
 }
 
-fn run_remesh(a: RemeshArgs) -> Result<()> {
+fn run_remesh(a: RemeshArgs, ctx: &Ctx) -> Result<()> {
     let edge_length = match (a.edge_length, a.max_deviation, a.min_edge, a.max_edge) {
         (Some(l), _, _, _) => remesh::EdgeLength::Uniform(l),
         (None, Some(d), Some(lo), Some(hi)) => {
@@ -368,7 +368,7 @@ fn run_remesh(a: RemeshArgs) -> Result<()> {
     };
     let params = serde_json::json!({ "edge_length_mm": a.edge_length, "max_deviation_mm": a.max_deviation,
         "min_edge_mm": a.min_edge, "max_edge_mm": a.max_edge, "iterations": a.iterations });
-    let (mesh, prov) = load(&a.input, "mesh remesh", params)?;
-    let (out, _report) = remesh::remesh(&mesh, &opts).with_context(|| format!("{}", a.input.display()))?;
+    let (mesh, prov) = load(&a.input, "mesh remesh", params, ctx)?;
+    let (out, _report) = ctx.stage("remesh", || remesh::remesh(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)
 }

@@ -2,7 +2,6 @@
 //! its flags into the library's options struct, calls one library function and writes the result
 //! atomically (temporary file in the same folder, then rename), so a failed run leaves no output.
 
-mod cmd_bench;
 mod cmd_mesh;
 mod cmd_phantom;
 mod cmd_render;
@@ -35,28 +34,42 @@ enum Command {
     Phantom(cmd_phantom::PhantomCommand),
     /// Draw meshes offscreen to a PNG.
     Render(cmd_render::RenderArgs),
-    /// Time the hot paths on generated inputs and print the figures.
-    Bench(cmd_bench::BenchArgs),
     /// The main job on the built-in phantom: generate a mandible, write it and print its check report.
     Demo(cmd_phantom::DemoArgs),
 }
 
 /// What every command gets besides its own flags.
 pub struct Ctx {
-    /// Progress bars off.
+    /// Progress bars and timings off.
     pub quiet: bool,
+    bar: progress::Bar,
+}
+
+impl Ctx {
+    /// Runs one stage of a command with a spinner on a terminal and its wall time on stderr (not with
+    /// `--quiet`). Timings go to stderr only, so stdout and every output file stay deterministic.
+    pub fn stage<T>(&self, name: &str, f: impl FnOnce() -> T) -> T {
+        use jawcad_core::Progress;
+        self.bar.stage(name, 0);
+        let t0 = std::time::Instant::now();
+        let out = f();
+        self.bar.finish();
+        if !self.quiet {
+            eprintln!("{name}: {:.3} s", t0.elapsed().as_secs_f64());
+        }
+        out
+    }
 }
 
 fn run(cli: Cli) -> Result<()> {
     if let Some(n) = cli.threads {
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global()?;
     }
-    let ctx = Ctx { quiet: cli.quiet };
+    let ctx = Ctx { quiet: cli.quiet, bar: progress::Bar::new(cli.quiet) };
     match cli.command {
         Command::Mesh(c) => cmd_mesh::run(c, &ctx),
         Command::Phantom(c) => cmd_phantom::run(c, &ctx),
         Command::Render(a) => cmd_render::run(a, &ctx),
-        Command::Bench(a) => cmd_bench::run(a, &ctx),
         Command::Demo(a) => cmd_phantom::demo(a, &ctx),
     }
 }

@@ -40,7 +40,12 @@ pub fn closest_point_triangle(p: &Point3, a: &Point3, b: &Point3, c: &Point3) ->
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
+        // d1 - d3 = |ab|²: zero only for a collapsed edge, where the region tests are meaningless.
+        let den = d1 - d3;
+        if !(den > 0.0) {
+            return degenerate_closest(p, a, b, c);
+        }
+        let v = d1 / den;
         return finish(p, a + ab * v, [1.0 - v, v, 0.0]);
     }
     let cp = p - c;
@@ -51,12 +56,20 @@ pub fn closest_point_triangle(p: &Point3, a: &Point3, b: &Point3, c: &Point3) ->
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
+        let den = d2 - d6; // |ac|²
+        if !(den > 0.0) {
+            return degenerate_closest(p, a, b, c);
+        }
+        let w = d2 / den;
         return finish(p, a + ac * w, [1.0 - w, 0.0, w]);
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        let den = (d4 - d3) + (d5 - d6); // |bc|²
+        if !(den > 0.0) {
+            return degenerate_closest(p, a, b, c);
+        }
+        let w = (d4 - d3) / den;
         return finish(p, b + (c - b) * w, [0.0, 1.0 - w, w]);
     }
     let denom = va + vb + vc;
@@ -210,5 +223,25 @@ mod tests {
         // Outside the triangle.
         let o2 = Point3::new(1.5, 1.5, 5.0);
         assert!(ray_triangle(&o2, &d, &a, &b, &c, 0.0, f64::INFINITY).is_none());
+    }
+
+    /// Regression: a triangle with two equal corners (marching-cubes output has them) gave 0/0 = NaN
+    /// on the collapsed edge, which turned mesh-distance means into NaN.
+    #[test]
+    fn collapsed_edge_gives_the_distance_to_the_remaining_segment() {
+        let a = Point3::new(0.0, 0.0, 0.0);
+        let c = Point3::new(4.0, 0.0, 0.0);
+        for (p, expected) in [
+            (Point3::new(-1.0, 0.0, 0.0), 1.0),
+            (Point3::new(2.0, 3.0, 0.0), 3.0),
+            (Point3::new(0.0, 0.0, 2.0), 2.0),
+            (Point3::new(5.0, 0.0, 0.0), 1.0),
+        ] {
+            for (x, y, z) in [(a, a, c), (a, c, a), (c, a, a), (a, c, c)] {
+                let r = closest_point_triangle(&p, &x, &y, &z);
+                assert!(r.barycentric.iter().all(|b| b.is_finite()), "{p:?} {x:?} {y:?} {z:?}");
+                assert!((r.distance_squared.sqrt() - expected).abs() < 1e-12, "{p:?}: {}", r.distance_squared);
+            }
+        }
     }
 }
