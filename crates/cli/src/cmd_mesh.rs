@@ -69,6 +69,9 @@ pub struct RepairArgs {
     /// Write the repair report (JSON) here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Write the output even when non-manifold edges remain (repair does not split them).
+    #[arg(long)]
+    pub allow_non_manifold: bool,
 }
 
 /// `mesh distance`.
@@ -90,6 +93,9 @@ pub struct DistanceArgs {
     /// Write B with its per-vertex distance to A as PLY quality.
     #[arg(long)]
     pub output_b: Option<PathBuf>,
+    /// Also measure points inside the triangles, on a lattice this fine (mm); default: vertices only.
+    #[arg(long)]
+    pub face_spacing: Option<f64>,
 }
 
 /// `mesh smooth`.
@@ -188,9 +194,15 @@ pub fn run(cmd: MeshCommand, ctx: &Ctx) -> Result<()> {
 }
 
 /// Reads a mesh and starts its provenance record.
-pub fn load(path: &Path, operation: &str, params: serde_json::Value, ctx: &Ctx) -> Result<(TriMesh, Provenance)> {
+pub fn load(
+    path: &Path,
+    operation: &str,
+    params: serde_json::Value,
+    ctx: &Ctx,
+) -> Result<(TriMesh, Provenance)> {
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let mesh = ctx.stage("read", || jawcad_meshio::read_mesh_bytes(&bytes, &path.display().to_string(), None))?;
+    let mesh =
+        ctx.stage("read", || jawcad_meshio::read_mesh_bytes(&bytes, &path.display().to_string(), None))?;
     let prov = Provenance::new(operation, params).with_input(&path.display().to_string(), &bytes);
     Ok((mesh, prov))
 }
@@ -209,7 +221,8 @@ pub fn save_json(path: &Path, value: &serde_json::Value) -> Result<()> {
 }
 
 fn run_check(a: CheckArgs, ctx: &Ctx) -> Result<()> {
-    let params = serde_json::json!({ "max_pairs": a.max_pairs, "self_intersections": !a.no_self_intersections });
+    let params =
+        serde_json::json!({ "max_pairs": a.max_pairs, "self_intersections": !a.no_self_intersections });
     let (mesh, prov) = load(&a.file, "mesh check", params, ctx)?;
     let opts = check::CheckOptions {
         max_intersection_pairs: a.max_pairs,
@@ -221,11 +234,12 @@ fn run_check(a: CheckArgs, ctx: &Ctx) -> Result<()> {
     };
     let report = ctx.stage("check", || check::check(&mesh, &opts));
     if a.json {
-        let doc = serde_json::json!({ "file": a.file.display().to_string(), "report": report, "provenance": prov });
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        let doc =
+            serde_json::json!({ "file": a.file.display().to_string(), "report": report, "provenance": prov });
+        outln!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!("{}", a.file.display());
-        print!("{report}");
+        outln!("{}", a.file.display());
+        out!("{report}");
     }
     if a.strict && !report.is_valid_solid() {
         std::process::exit(2);
@@ -249,9 +263,24 @@ fn run_repair(a: RepairArgs, ctx: &Ctx) -> Result<()> {
         "min_component_area_mm2": a.min_component_area, "max_hole_diameter_mm": a.max_hole_diameter,
     });
     let (mesh, prov) = load(&a.input, "mesh repair", params, ctx)?;
-    let (out, report) = ctx.stage("repair", || repair::repair(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
+    let (out, report) = ctx
+        .stage("repair", || repair::repair(&mesh, &opts))
+        .with_context(|| format!("{}", a.input.display()))?;
     if out.is_empty() {
-        bail!("{}: nothing is left after repair (every triangle was degenerate or removed)", a.input.display());
+        bail!(
+            "{}: nothing is left after repair (every triangle was degenerate or removed)",
+            a.input.display()
+        );
+    }
+    if !a.allow_non_manifold {
+        let n = jawcad_mesh::topology::EdgeTopology::new(&out).non_manifold_edges().len();
+        if n > 0 {
+            bail!(
+                "{}: {n} non-manifold edges (shared by more than two triangles) remain after repair; \
+                 output not written (--allow-non-manifold writes it anyway)",
+                a.input.display()
+            );
+        }
     }
     save(&a.output, &out, &prov)?;
     if let Some(r) = &a.report {
@@ -262,16 +291,21 @@ fn run_repair(a: RepairArgs, ctx: &Ctx) -> Result<()> {
 }
 
 fn run_distance(a: DistanceArgs, ctx: &Ctx) -> Result<()> {
-    let params = serde_json::json!({ "signed": a.signed });
+    let params = serde_json::json!({ "signed": a.signed, "face_spacing_mm": a.face_spacing });
     let (ma, prov) = load(&a.a, "mesh distance", params, ctx)?;
     let (mb, prov_b) = load(&a.b, "mesh distance", serde_json::json!({}), ctx)?;
     let mut prov = prov;
     prov.inputs.extend(prov_b.inputs);
     let opts = distance::DistanceOptions {
         sign: if a.signed { distance::SignMode::WindingNumber } else { distance::SignMode::Unsigned },
+        sampling: match a.face_spacing {
+            Some(spacing_mm) => distance::Sampling::VerticesAndFaces { spacing_mm },
+            None => distance::Sampling::Vertices,
+        },
         ..Default::default()
     };
-    let result = ctx.stage("distance", || distance::mesh_distance(&ma, &mb, &opts))
+    let result = ctx
+        .stage("distance", || distance::mesh_distance(&ma, &mb, &opts))
         .with_context(|| format!("{} vs {}", a.a.display(), a.b.display()))?;
     if let Some(p) = &a.output_a {
         let mut m = ma.clone();
@@ -285,21 +319,28 @@ fn run_distance(a: DistanceArgs, ctx: &Ctx) -> Result<()> {
     }
     if a.json {
         let doc = serde_json::json!({ "report": result.report, "provenance": prov });
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        outln!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        print_distance(&a, &result.report);
+        print_distance(&a, &result.report)?;
     }
     Ok(())
 }
 
-fn print_distance(a: &DistanceArgs, r: &distance::DistanceReport) {
-    let row = |name: String, d: &distance::DirectionStats| {
-        println!(
+fn print_distance(a: &DistanceArgs, r: &distance::DistanceReport) -> Result<()> {
+    let row = |name: &str, d: &distance::DirectionStats| -> Result<()> {
+        outln!(
             "{name:<12} {:>9} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
-            d.n_samples, d.max, d.mean, d.rmse, d.p50, d.p90, d.p95, d.p99
+            d.n_samples,
+            d.max,
+            d.mean,
+            d.rmse,
+            d.p50,
+            d.p90,
+            d.p95,
+            d.p99
         );
         if let Some(s) = &d.signed {
-            println!(
+            outln!(
                 "{:<12} signed mean {:.4}, min {:.4}, max {:.4}, {:.1} % inside",
                 "",
                 s.mean,
@@ -308,17 +349,27 @@ fn print_distance(a: &DistanceArgs, r: &distance::DistanceReport) {
                 100.0 * s.fraction_inside
             );
         }
+        Ok(())
     };
-    println!("A = {}\nB = {}", a.a.display(), a.b.display());
-    println!(
+    outln!("A = {}\nB = {}", a.a.display(), a.b.display());
+    outln!(
         "{:<12} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "(mm)", "samples", "max", "mean", "rmse", "p50", "p90", "p95", "p99"
+        "(mm)",
+        "samples",
+        "max",
+        "mean",
+        "rmse",
+        "p50",
+        "p90",
+        "p95",
+        "p99"
     );
-    row("A -> B".into(), &r.a_to_b);
+    row("A -> B", &r.a_to_b)?;
     if let Some(b) = &r.b_to_a {
-        row("B -> A".into(), b);
+        row("B -> A", b)?;
     }
-    println!("Hausdorff distance: {:.4} mm", r.hausdorff);
+    outln!("Hausdorff distance: {:.4} mm", r.hausdorff);
+    Ok(())
 }
 
 fn run_smooth(a: SmoothArgs, ctx: &Ctx) -> Result<()> {
@@ -332,7 +383,9 @@ fn run_smooth(a: SmoothArgs, ctx: &Ctx) -> Result<()> {
     let params = serde_json::json!({ "iterations": a.iterations, "lambda": a.lambda, "mu": a.mu,
         "max_displacement_mm": a.max_displacement });
     let (mesh, prov) = load(&a.input, "mesh smooth", params, ctx)?;
-    let out = ctx.stage("smooth", || smooth::taubin_smooth(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
+    let out = ctx
+        .stage("smooth", || smooth::taubin_smooth(&mesh, &opts))
+        .with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)
 }
 
@@ -342,10 +395,17 @@ fn run_decimate(a: DecimateArgs, ctx: &Ctx) -> Result<()> {
         (None, Some(r)) => decimate::DecimateTarget::Ratio(r),
         (None, None) => bail!("give --triangles N or --ratio R"),
     };
-    let opts = decimate::DecimateOptions { target, max_error_mm: a.max_error, ..decimate::DecimateOptions::to_ratio(1.0) };
-    let params = serde_json::json!({ "triangles": a.triangles, "ratio": a.ratio, "max_error_mm": a.max_error });
+    let opts = decimate::DecimateOptions {
+        target,
+        max_error_mm: a.max_error,
+        ..decimate::DecimateOptions::to_ratio(1.0)
+    };
+    let params =
+        serde_json::json!({ "triangles": a.triangles, "ratio": a.ratio, "max_error_mm": a.max_error });
     let (mesh, prov) = load(&a.input, "mesh decimate", params, ctx)?;
-    let (out, report) = ctx.stage("decimate", || decimate::decimate(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
+    let (out, report) = ctx
+        .stage("decimate", || decimate::decimate(&mesh, &opts))
+        .with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)?;
     if let Some(r) = &a.report {
         save_json(r, &serde_json::json!({ "report": report, "provenance": prov }))?;
@@ -369,6 +429,8 @@ fn run_remesh(a: RemeshArgs, ctx: &Ctx) -> Result<()> {
     let params = serde_json::json!({ "edge_length_mm": a.edge_length, "max_deviation_mm": a.max_deviation,
         "min_edge_mm": a.min_edge, "max_edge_mm": a.max_edge, "iterations": a.iterations });
     let (mesh, prov) = load(&a.input, "mesh remesh", params, ctx)?;
-    let (out, _report) = ctx.stage("remesh", || remesh::remesh(&mesh, &opts)).with_context(|| format!("{}", a.input.display()))?;
+    let (out, _report) = ctx
+        .stage("remesh", || remesh::remesh(&mesh, &opts))
+        .with_context(|| format!("{}", a.input.display()))?;
     save(&a.output, &out, &prov)
 }

@@ -114,7 +114,10 @@ fn run_ct(a: CtArgs) -> Result<()> {
     let name = a.output.to_string_lossy().to_lowercase();
     if name.ends_with(".nii") || name.ends_with(".nii.gz") {
         jawcad_dicom::nifti::write_nifti(&a.output, &jaw.volume, &Default::default())?;
-        save_json(&sibling(&a.output, "_truth.json"), &serde_json::json!({ "truth": jaw.truth, "provenance": prov }))?;
+        save_json(
+            &sibling(&a.output, "_truth.json"),
+            &serde_json::json!({ "truth": jaw.truth, "provenance": prov }),
+        )?;
     } else {
         jawcad_dicom::dicom_write::write_dicom_series(&a.output, &jaw.volume, &Default::default())?;
         let truth = a.output.with_extension("truth.json");
@@ -129,7 +132,8 @@ fn run_arches(a: ArchesArgs) -> Result<()> {
     let opts = arches::ArchOptions::default();
     let prov = Provenance::new("phantom arches", serde_json::to_value(opts)?);
     let pair = arches::arches(&opts)?;
-    std::fs::create_dir_all(&a.output).with_context(|| format!("{}: cannot create folder", a.output.display()))?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("{}: cannot create folder", a.output.display()))?;
     save(&a.output.join("upper.stl"), &pair.upper, &prov)?;
     save(&a.output.join("lower.stl"), &pair.lower, &prov)?;
     save_json(&a.output.join("truth.json"), &serde_json::json!({ "truth": pair.truth, "provenance": prov }))?;
@@ -138,7 +142,8 @@ fn run_arches(a: ArchesArgs) -> Result<()> {
 
 /// The README's main job: a phantom mandible, written and checked.
 pub fn demo(a: DemoArgs, _ctx: &Ctx) -> Result<()> {
-    std::fs::create_dir_all(&a.output).with_context(|| format!("{}: cannot create folder", a.output.display()))?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("{}: cannot create folder", a.output.display()))?;
     let args = MandibleArgs {
         output: a.output.join("mandible.stl"),
         scale: 1.0,
@@ -151,10 +156,10 @@ pub fn demo(a: DemoArgs, _ctx: &Ctx) -> Result<()> {
     // Check what was written, as a user would: read the file back.
     let mesh = jawcad_meshio::read_mesh(&args.output)?;
     let report = check::check(&mesh, &check::CheckOptions::default());
-    println!("phantom mandible written to {} ({t_gen:.2} s)", args.output.display());
-    println!("landmarks written to {}", a.output.join("mandible_landmarks.json").display());
-    println!();
-    println!("jawcad mesh check {}", args.output.display());
-    print!("{report}");
+    outln!("phantom mandible written to {} ({t_gen:.2} s)", args.output.display());
+    outln!("landmarks written to {}", a.output.join("mandible_landmarks.json").display());
+    outln!();
+    outln!("jawcad mesh check {}", args.output.display());
+    out!("{report}");
     Ok(())
 }

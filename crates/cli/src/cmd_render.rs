@@ -105,7 +105,10 @@ pub fn run(a: RenderArgs, _ctx: &Ctx) -> Result<()> {
         if i == 0 && a.scalars.is_some() {
             match m.vertex_quality() {
                 Some(q) => l = l.with_scalars(q),
-                None => bail!("{}: --scalars needs per-vertex quality (a PLY with a 'quality' property)", a.meshes[0].display()),
+                None => bail!(
+                    "{}: --scalars needs per-vertex quality (a PLY with a 'quality' property)",
+                    a.meshes[0].display()
+                ),
             }
         }
         layers.push(l);

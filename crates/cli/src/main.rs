@@ -2,6 +2,22 @@
 //! its flags into the library's options struct, calls one library function and writes the result
 //! atomically (temporary file in the same folder, then rename), so a failed run leaves no output.
 
+/// `writeln!` to stdout returning the I/O error (a closed pipe is not a panic).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($t)*)?
+    }};
+}
+
+/// `write!` to stdout returning the I/O error.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout(), $($t)*)?
+    }};
+}
+
 mod cmd_mesh;
 mod cmd_phantom;
 mod cmd_render;
@@ -77,6 +93,10 @@ fn run(cli: Cli) -> Result<()> {
 fn main() {
     let cli = Cli::parse();
     if let Err(e) = run(cli) {
+        // `jawcad mesh check big.stl | head` closes the pipe early: not an error.
+        if e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) {
+            return;
+        }
         // One line: the library errors already name the file, the place and the problem.
         let msg = format!("{e:#}").replace('\n', " ");
         eprintln!("jawcad: error: {msg}");

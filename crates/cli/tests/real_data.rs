@@ -45,39 +45,91 @@ fn check_and_repair_match_trimesh_on_every_shared_mesh() {
         assert_eq!(mesh.n_triangles() as u64, r["triangles"].as_u64().unwrap(), "{file}: triangles");
 
         // Weld exactly and change nothing else: the mesh trimesh's figures describe.
-        let weld_only = RepairOptions { weld: WeldMode::Exact, orient: OrientMode::Keep, ..Default::default() };
+        let weld_only =
+            RepairOptions { weld: WeldMode::Exact, orient: OrientMode::Keep, ..Default::default() };
         let (welded, _) = repair(&mesh, &weld_only).unwrap();
         let opts = CheckOptions { max_intersection_pairs: 5, self_intersections: SelfIntersectionMode::Skip };
         let c = check(&welded, &opts);
         let dup = r["duplicate_triangles"].as_u64().unwrap() as usize;
-        assert_eq!(c.n_triangles + dup, mesh.n_triangles(), "{file}: only duplicates are dropped by the weld");
-        assert_eq!(c.n_vertices - c.unreferenced_vertices, r["referenced_vertices"].as_u64().unwrap() as usize,
-            "{file}: welded vertices");
+        assert_eq!(
+            c.n_triangles + dup,
+            mesh.n_triangles(),
+            "{file}: only duplicates are dropped by the weld"
+        );
+        assert_eq!(
+            c.n_vertices - c.unreferenced_vertices,
+            r["referenced_vertices"].as_u64().unwrap() as usize,
+            "{file}: welded vertices"
+        );
         // trimesh joins faces only across edges with exactly two faces; jawcad also across non-manifold
         // edges, so the counts agree where there are none, and jawcad's is never larger.
         let tm_components = r["face_components"].as_u64().unwrap() as usize;
         if c.non_manifold_edges == 0 {
             assert_eq!(c.components, tm_components, "{file}: edge-connected components");
         } else {
-            assert!(c.components <= tm_components, "{file}: components {} vs trimesh {tm_components}", c.components);
+            assert!(
+                c.components <= tm_components,
+                "{file}: components {} vs trimesh {tm_components}",
+                c.components
+            );
         }
         // trimesh keeps duplicate triangles (their edges count twice more); repair drops them, so the edge
         // figures are comparable only where there are none.
         if dup == 0 {
-            assert_eq!(c.closed, r["watertight"].as_bool().unwrap(), "{file}: closed vs trimesh is_watertight");
-            assert_eq!(c.boundary_edges as u64, r["boundary_edges"].as_u64().unwrap(), "{file}: boundary edges");
-            assert_eq!(c.non_manifold_edges as u64, r["non_manifold_edges"].as_u64().unwrap(), "{file}: non-manifold edges");
+            assert_eq!(
+                c.closed,
+                r["watertight"].as_bool().unwrap(),
+                "{file}: closed vs trimesh is_watertight"
+            );
+            assert_eq!(
+                c.boundary_edges as u64,
+                r["boundary_edges"].as_u64().unwrap(),
+                "{file}: boundary edges"
+            );
+            assert_eq!(
+                c.non_manifold_edges as u64,
+                r["non_manifold_edges"].as_u64().unwrap(),
+                "{file}: non-manifold edges"
+            );
             assert_eq!(c.n_edges as u64, r["edges"].as_u64().unwrap(), "{file}: unique edges");
-            assert_eq!(c.euler_characteristic, r["euler_number"].as_i64().unwrap(), "{file}: Euler characteristic");
+            assert_eq!(
+                c.euler_characteristic,
+                r["euler_number"].as_i64().unwrap(),
+                "{file}: Euler characteristic"
+            );
             assert_close("area", file, c.area_mm2, r["area_mm2"].as_f64().unwrap(), 1e-9);
-            assert_close("edge length mean", file, c.edge_length.mean, r["edge_length"]["mean"].as_f64().unwrap(), 1e-9);
-            assert_close("angle mean", file, c.angle_deg.mean, r["angle_deg"]["mean"].as_f64().unwrap(), 1e-9);
+            assert_close(
+                "edge length mean",
+                file,
+                c.edge_length.mean,
+                r["edge_length"]["mean"].as_f64().unwrap(),
+                1e-9,
+            );
+            assert_close(
+                "angle mean",
+                file,
+                c.angle_deg.mean,
+                r["angle_deg"]["mean"].as_f64().unwrap(),
+                1e-9,
+            );
         }
         if r["watertight"].as_bool().unwrap() && r["winding_consistent"].as_bool().unwrap() {
             assert_close("volume", file, c.signed_volume_mm3, r["signed_volume_mm3"].as_f64().unwrap(), 1e-9);
         }
-        assert_close("edge length min", file, c.edge_length.min, r["edge_length"]["min"].as_f64().unwrap(), 1e-9);
-        assert_close("edge length max", file, c.edge_length.max, r["edge_length"]["max"].as_f64().unwrap(), 1e-9);
+        assert_close(
+            "edge length min",
+            file,
+            c.edge_length.min,
+            r["edge_length"]["min"].as_f64().unwrap(),
+            1e-9,
+        );
+        assert_close(
+            "edge length max",
+            file,
+            c.edge_length.max,
+            r["edge_length"]["max"].as_f64().unwrap(),
+            1e-9,
+        );
         // trimesh takes angles by arccos of a dot product, which loses ~1e-8 rad near 0° and 180°; compare
         // extreme angles to 1e-5° absolute.
         for (k, ours) in [("min", c.angle_deg.min), ("max", c.angle_deg.max)] {
@@ -96,7 +148,13 @@ fn check_and_repair_match_trimesh_on_every_shared_mesh() {
         assert!(f.boundary_edges <= c.boundary_edges, "{file}: repair opened edges ({report})");
         if r["watertight"].as_bool().unwrap() && r["winding_consistent"].as_bool().unwrap() {
             assert!(f.closed && f.outward == Some(true), "{file}: a closed, consistent mesh stays a solid");
-            assert_close("repaired volume", file, f.signed_volume_mm3, r["signed_volume_mm3"].as_f64().unwrap().abs(), 1e-9);
+            assert_close(
+                "repaired volume",
+                file,
+                f.signed_volume_mm3,
+                r["signed_volume_mm3"].as_f64().unwrap().abs(),
+                1e-9,
+            );
         }
         println!(
             "{file}: {} tris, closed {}, components {}, χ {}, area {:.3}, boundary edges {} -> {} after repair",

@@ -42,7 +42,7 @@ pub fn closest_point_triangle(p: &Point3, a: &Point3, b: &Point3, c: &Point3) ->
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
         // d1 - d3 = |ab|²: zero only for a collapsed edge, where the region tests are meaningless.
         let den = d1 - d3;
-        if !(den > 0.0) {
+        if den <= 0.0 || den.is_nan() {
             return degenerate_closest(p, a, b, c);
         }
         let v = d1 / den;
@@ -57,7 +57,7 @@ pub fn closest_point_triangle(p: &Point3, a: &Point3, b: &Point3, c: &Point3) ->
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
         let den = d2 - d6; // |ac|²
-        if !(den > 0.0) {
+        if den <= 0.0 || den.is_nan() {
             return degenerate_closest(p, a, b, c);
         }
         let w = d2 / den;
@@ -66,7 +66,7 @@ pub fn closest_point_triangle(p: &Point3, a: &Point3, b: &Point3, c: &Point3) ->
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         let den = (d4 - d3) + (d5 - d6); // |bc|²
-        if !(den > 0.0) {
+        if den <= 0.0 || den.is_nan() {
             return degenerate_closest(p, a, b, c);
         }
         let w = (d4 - d3) / den;
@@ -240,7 +240,11 @@ mod tests {
             for (x, y, z) in [(a, a, c), (a, c, a), (c, a, a), (a, c, c)] {
                 let r = closest_point_triangle(&p, &x, &y, &z);
                 assert!(r.barycentric.iter().all(|b| b.is_finite()), "{p:?} {x:?} {y:?} {z:?}");
-                assert!((r.distance_squared.sqrt() - expected).abs() < 1e-12, "{p:?}: {}", r.distance_squared);
+                assert!(
+                    (r.distance_squared.sqrt() - expected).abs() < 1e-12,
+                    "{p:?}: {}",
+                    r.distance_squared
+                );
             }
         }
     }

@@ -145,10 +145,7 @@ fn voxel_count(dims: [usize; 3]) -> Result<usize, VolumeError> {
     if dims.contains(&0) {
         return Err(VolumeError::Dimensions(dims));
     }
-    dims[0]
-        .checked_mul(dims[1])
-        .and_then(|n| n.checked_mul(dims[2]))
-        .ok_or(VolumeError::Dimensions(dims))
+    dims[0].checked_mul(dims[1]).and_then(|n| n.checked_mul(dims[2])).ok_or(VolumeError::Dimensions(dims))
 }
 
 #[cfg(test)]
@@ -159,8 +156,9 @@ mod tests {
     fn index_and_lps_round_trip_with_rotated_direction() {
         // Axes permuted: i along P, j along S, k along L (a right-handed sagittal stack).
         let dir = Matrix3::new(0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-        let v = Volume::from_data([2, 2, 2], [0.5, 1.0, 2.0], Point3::new(10.0, 20.0, 30.0), dir, vec![0u8; 8])
-            .unwrap();
+        let v =
+            Volume::from_data([2, 2, 2], [0.5, 1.0, 2.0], Point3::new(10.0, 20.0, 30.0), dir, vec![0u8; 8])
+                .unwrap();
         let p = v.index_to_lps([1.0, 1.0, 1.0]);
         assert_eq!((p.x, p.y, p.z), (12.0, 20.5, 31.0));
         let ijk = v.lps_to_index(&p);
