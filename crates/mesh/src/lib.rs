@@ -27,6 +27,7 @@ pub mod components;
 pub mod decimate;
 pub mod distance;
 pub mod holefill;
+pub mod primitives;
 pub mod query;
 pub mod remesh;
 pub mod repair;

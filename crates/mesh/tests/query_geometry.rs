@@ -8,72 +8,12 @@ use jawcad_mesh::query::closest_point_triangle;
 use jawcad_mesh::selfintersect::{self_intersections, SelfIntersectOptions};
 use jawcad_mesh::winding::{signed_distance, WindingNumber, WindingOptions};
 use jawcad_mesh::TriMesh;
-use std::collections::HashMap;
 
 // ---------------------------------------------------------------- generators
 
-/// Icosphere of radius `r` centred at `c`: an icosahedron subdivided `level` times, vertices projected
-/// onto the sphere. Outward, closed, genus 0; 20·4^level triangles.
+/// Icosphere of radius `r` about `c` with `level` subdivisions.
 fn icosphere(r: f64, c: Point3, level: u32) -> TriMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut p: Vec<Vector3> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .iter()
-    .map(|v| Vector3::new(v[0], v[1], v[2]).normalize())
-    .collect();
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..level {
-        let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut nf = Vec::with_capacity(f.len() * 4);
-        let mut m = |a: u32, b: u32, p: &mut Vec<Vector3>| -> u32 {
-            let k = (a.min(b), a.max(b));
-            *mid.entry(k).or_insert_with(|| {
-                p.push(((p[a as usize] + p[b as usize]) * 0.5).normalize());
-                (p.len() - 1) as u32
-            })
-        };
-        for &[a, b, c] in &f {
-            let ab = m(a, b, &mut p);
-            let bc = m(b, c, &mut p);
-            let ca = m(c, a, &mut p);
-            nf.extend_from_slice(&[[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = nf;
-    }
-    TriMesh::new(p.iter().map(|v| c + v * r).collect(), f).unwrap()
+    jawcad_mesh::primitives::icosphere(c, r, level)
 }
 
 /// Axis-aligned box, 12 triangles, outward. Face x = max is split along the diagonal from

@@ -9,89 +9,14 @@ use jawcad_mesh::smooth::BoundaryPolicy;
 use jawcad_mesh::TriMesh;
 use std::collections::HashMap;
 
-/// Icosphere of radius `r` with `levels` 1-to-4 subdivisions (outward, closed).
+/// Icosphere of radius `r` about the origin with `levels` 1-to-4 subdivisions (outward, closed).
 fn icosphere(r: f64, levels: u32) -> TriMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut p: Vec<Point3> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .iter()
-    .map(|c| Point3::from(nalgebra::Vector3::new(c[0], c[1], c[2]).normalize()))
-    .collect();
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..levels {
-        let mut mid = HashMap::new();
-        let mut nf = Vec::with_capacity(f.len() * 4);
-        let mut m = |a: u32, b: u32, p: &mut Vec<Point3>| -> u32 {
-            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                let q = nalgebra::center(&p[a as usize], &p[b as usize]);
-                p.push(Point3::from(q.coords.normalize()));
-                (p.len() - 1) as u32
-            })
-        };
-        for &[a, b, c] in &f {
-            let ab = m(a, b, &mut p);
-            let bc = m(b, c, &mut p);
-            let ca = m(c, a, &mut p);
-            nf.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = nf;
-    }
-    for q in &mut p {
-        q.coords *= r;
-    }
-    TriMesh::new(p, f).unwrap()
+    jawcad_mesh::primitives::icosphere(Point3::origin(), r, levels)
 }
 
 /// n×n-cell grid in the plane z = 0 spanning [0, n·h]², normals +z.
 fn grid(n: u32, h: f64) -> TriMesh {
-    let mut p = Vec::new();
-    for j in 0..=n {
-        for i in 0..=n {
-            p.push(Point3::new(i as f64 * h, j as f64 * h, 0.0));
-        }
-    }
-    let id = |i: u32, j: u32| j * (n + 1) + i;
-    let mut f = Vec::new();
-    for j in 0..n {
-        for i in 0..n {
-            f.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            f.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
-    TriMesh::new(p, f).unwrap()
+    jawcad_mesh::primitives::grid(n, h)
 }
 
 /// Checks that every directed edge occurs once and its reverse once (closed, consistently

@@ -31,7 +31,6 @@ use crate::error::{within, PhantomError};
 use jawcad_core::{Isometry3, Point3, UnitQuaternion, Vector3};
 use jawcad_mesh::{FaceLabels, TriMesh};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
 /// Upper tooth crowns, central incisor to second molar: MD width, BL width, crown height (mm),
 /// Wheeler's tables.
@@ -316,67 +315,11 @@ impl OcclusalSurface {
     }
 }
 
-/// Icosphere: unit vertices and outward triangles, subdivided `level` times.
+/// Icosphere: unit vertices and outward triangles, subdivided `level` times (the mesh crate's one
+/// icosphere, taken apart into unit direction vectors).
 fn icosphere(level: u32) -> (Vec<Vector3>, Vec<[u32; 3]>) {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<Vector3> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .iter()
-    .map(|p| Vector3::new(p[0], p[1], p[2]).normalize())
-    .collect();
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..level {
-        let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut nf = Vec::with_capacity(f.len() * 4);
-        let mut midpoint = |a: u32, b: u32, v: &mut Vec<Vector3>| -> u32 {
-            let key = (a.min(b), a.max(b));
-            *mid.entry(key).or_insert_with(|| {
-                v.push(((v[a as usize] + v[b as usize]) * 0.5).normalize());
-                (v.len() - 1) as u32
-            })
-        };
-        for &[a, b, c] in &f {
-            let ab = midpoint(a, b, &mut v);
-            let bc = midpoint(b, c, &mut v);
-            let ca = midpoint(c, a, &mut v);
-            nf.extend_from_slice(&[[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = nf;
-    }
-    (v, f)
+    let (p, t) = jawcad_mesh::primitives::icosphere(Point3::origin(), 1.0, level).into_parts();
+    (p.into_iter().map(|q| q.coords).collect(), t)
 }
 
 fn smoothstep(t: f64) -> f64 {

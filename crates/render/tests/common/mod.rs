@@ -3,7 +3,6 @@
 
 use jawcad_core::Point3;
 use jawcad_mesh::TriMesh;
-use std::collections::HashMap;
 
 /// An axis-aligned box `[lo, hi]`, outward-oriented, 12 triangles.
 pub fn cuboid(lo: [f64; 3], hi: [f64; 3]) -> TriMesh {
@@ -43,73 +42,7 @@ pub fn square_y(y: f64, x0: f64, x1: f64, z0: f64, z1: f64) -> TriMesh {
 
 /// An icosphere of radius `r` about `c` with `level` subdivisions (20 · 4^level triangles).
 pub fn icosphere(c: [f64; 3], r: f64, level: u32) -> TriMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<[f64; 3]> = vec![
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ];
-    let norm = |p: [f64; 3]| {
-        let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-        [p[0] / l, p[1] / l, p[2] / l]
-    };
-    for p in &mut v {
-        *p = norm(*p);
-    }
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..level {
-        let mut cache: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut mid = |a: u32, b: u32, v: &mut Vec<[f64; 3]>| {
-            let key = (a.min(b), a.max(b));
-            *cache.entry(key).or_insert_with(|| {
-                let (p, q) = (v[a as usize], v[b as usize]);
-                v.push(norm([p[0] + q[0], p[1] + q[1], p[2] + q[2]]));
-                (v.len() - 1) as u32
-            })
-        };
-        let mut nf = Vec::with_capacity(f.len() * 4);
-        for &[a, b, c] in &f {
-            let ab = mid(a, b, &mut v);
-            let bc = mid(b, c, &mut v);
-            let ca = mid(c, a, &mut v);
-            nf.extend_from_slice(&[[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = nf;
-    }
-    let pos = v.iter().map(|p| Point3::new(c[0] + r * p[0], c[1] + r * p[1], c[2] + r * p[2])).collect();
-    let m = TriMesh::new(pos, f).unwrap();
-    assert!(m.signed_volume() > 0.0, "icosphere must be outward");
-    m
+    jawcad_mesh::primitives::icosphere(Point3::new(c[0], c[1], c[2]), r, level)
 }
 
 /// `../shared/data` beside the repository root, when present.
