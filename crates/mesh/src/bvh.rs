@@ -2,9 +2,11 @@
 //! casts and box-overlap queries.
 //!
 //! Construction: top-down binned surface-area heuristic (Wald, "On fast construction of SAH-based
-//! bounding volume hierarchies", IEEE Symposium on Interactive Ray Tracing 2007), 16 bins along the
-//! widest centroid axis, subtrees built in parallel. The tree depends only on the mesh, never on the
-//! thread count. Traversal: depth-first, nearer child first, with pruning against the best hit so
+//! bounding volume hierarchies", IEEE Symposium on Interactive Ray Tracing 2007), up to 16 bins along
+//! the widest centroid axis, on compact 28-byte records with `f32` triangle boxes (the splits only);
+//! the binning and partition of the top ranges run on all threads, subtrees are built in parallel,
+//! and the exact `f64` node boxes are computed from the triangles once the tree is known. The tree
+//! depends only on the mesh, never on the thread count. Traversal: depth-first, nearer child first, with pruning against the best hit so
 //! far. Closest-point search runs on a 4-wide copy of the tree with `f32` boxes rounded outward
 //! (one node = two cache lines), which halves the dependent loads of a query; batches are processed
 //! in Morton order, each query seeded with its predecessor's answer.
@@ -24,11 +26,10 @@ use rayon::prelude::*;
 const MAX_LEAF: usize = 8;
 /// Ranges at most this long are always leaves.
 const MIN_SPLIT: usize = 3;
-/// Number of SAH bins per axis.
+/// Most SAH bins (a range of `n < N_BINS` triangles uses `n` bins). Ranges are binned along their
+/// widest centroid axis only: measured on a 1 M triangle mesh, binning all three axes of small
+/// ranges (or 16 bins for them) cost a third of the build time for no gain in closest-point speed.
 const N_BINS: usize = 16;
-/// Ranges longer than this are binned along their widest centroid axis only: measured on a 1 M
-/// triangle mesh this cuts build time by a fifth with no loss in closest-point speed.
-const SINGLE_AXIS_MIN: usize = 16;
 /// Relative cost of visiting a node against testing one triangle (SAH).
 const TRAVERSAL_COST: f64 = 1.0;
 /// Subtrees with fewer triangles than this are built on one thread.
@@ -110,11 +111,14 @@ const NO_CHILD: u32 = u32::MAX;
 
 /// Largest `f32` not above `v`.
 fn f32_down(v: f64) -> f32 {
-    let mut f = v as f32;
+    // Branch-free (the rounding direction is random, so a branch would mispredict half the time).
+    let f = v as f32;
+    let lower = if f.is_infinite() { f32::MAX } else { f - f.abs() * f32::EPSILON - f32::MIN_POSITIVE };
     if f64::from(f) > v {
-        f = if f.is_infinite() { f32::MAX } else { f - f.abs() * f32::EPSILON - f32::MIN_POSITIVE };
+        lower
+    } else {
+        f
     }
-    f
 }
 
 /// Smallest `f32` not below `v`.
@@ -172,7 +176,9 @@ fn build_qnodes(nodes: &[Node]) -> Vec<QNode> {
         q.count[0] = root.count;
         return vec![q];
     }
-    let mut out = vec![empty];
+    // At most one compact node per binary inner node (about half the nodes).
+    let mut out = Vec::with_capacity(nodes.len() / 2 + 1);
+    out.push(empty);
     let mut todo = vec![(0usize, 0usize)];
     while let Some((b, slot)) = todo.pop() {
         let l = nodes[b].index as usize;
@@ -199,7 +205,12 @@ fn build_qnodes(nodes: &[Node]) -> Vec<QNode> {
             } else {
                 q.child[k] = out.len() as u32;
                 out.push(empty);
-                todo.push((c, q.child[k] as usize));
+            }
+        }
+        // Left-most child on top of the stack: the walk then follows the node array's layout.
+        for k in (0..nk).rev() {
+            if q.count[k] == 0 {
+                todo.push((kids[k], q.child[k] as usize));
             }
         }
         out[slot] = q;
@@ -252,52 +263,81 @@ pub struct Bvh {
     pub(crate) ids: Vec<u32>,
 }
 
-/// Per-triangle build data: box, centroid (the box centre) and triangle id. The build reorders
-/// these records themselves (not indices into them), so every pass streams through memory.
+/// Per-triangle build data: the triangle's box in `f32` (nearest rounding; used only to choose
+/// splits, the nodes' exact `f64` boxes are computed from the triangles once the tree is known) and
+/// its id. 28 bytes: the build reorders these records themselves (not indices into them), so every
+/// pass streams through a third of the memory an `f64` record would take. The centroid is used
+/// doubled (`min + max`), which changes no split.
 #[derive(Clone, Copy)]
 struct Prim {
-    min: [f64; 3],
-    max: [f64; 3],
-    c: [f64; 3],
+    min: [f32; 3],
+    max: [f32; 3],
     id: u32,
+}
+
+impl Prim {
+    /// Twice the centroid along axis `k`.
+    #[inline(always)]
+    fn c(&self, k: usize) -> f32 {
+        self.min[k] + self.max[k]
+    }
+
+    #[inline(always)]
+    fn c3(&self) -> [f32; 3] {
+        [self.c(0), self.c(1), self.c(2)]
+    }
 }
 
 #[derive(Clone, Copy)]
 struct Bin {
-    min: [f64; 3],
-    max: [f64; 3],
-    cmin: [f64; 3],
-    cmax: [f64; 3],
+    min: [f32; 3],
+    max: [f32; 3],
+    cmin: [f32; 3],
+    cmax: [f32; 3],
     n: u32,
 }
 
 const EMPTY_BIN: Bin = Bin {
-    min: [f64::INFINITY; 3],
-    max: [f64::NEG_INFINITY; 3],
-    cmin: [f64::INFINITY; 3],
-    cmax: [f64::NEG_INFINITY; 3],
+    min: [f32::INFINITY; 3],
+    max: [f32::NEG_INFINITY; 3],
+    cmin: [f32::INFINITY; 3],
+    cmax: [f32::NEG_INFINITY; 3],
     n: 0,
 };
 
-/// Box of a range's triangles and box of their centroids: `(min, max, cmin, cmax)`.
-type Bounds = ([f64; 3], [f64; 3], [f64; 3], [f64; 3]);
+impl Bin {
+    #[inline(always)]
+    fn add(&mut self, p: &Prim, c: &[f32; 3]) {
+        self.n += 1;
+        grow(&mut self.min, &mut self.max, &p.min, &p.max);
+        grow(&mut self.cmin, &mut self.cmax, c, c);
+    }
+
+    #[inline(always)]
+    fn merge(&mut self, o: &Bin) {
+        self.n += o.n;
+        grow(&mut self.min, &mut self.max, &o.min, &o.max);
+        grow(&mut self.cmin, &mut self.cmax, &o.cmin, &o.cmax);
+    }
+}
+
+/// Box of a range's triangles and box of their (doubled) centroids: `(min, max, cmin, cmax)`.
+type Bounds = ([f32; 3], [f32; 3], [f32; 3], [f32; 3]);
 
 /// Union of the bounds held by `bins`.
 fn bins_bounds(bins: &[Bin]) -> Bounds {
-    let mut b: Bounds =
-        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3], [f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let mut b = EMPTY_BIN;
     for bin in bins {
-        grow(&mut b.0, &mut b.1, &bin.min, &bin.max);
-        grow(&mut b.2, &mut b.3, &bin.cmin, &bin.cmax);
+        b.merge(bin);
     }
-    b
+    (b.min, b.max, b.cmin, b.cmax)
 }
 
 #[inline(always)]
-fn half_area(min: &[f64; 3], max: &[f64; 3]) -> f64 {
-    let dx = max[0] - min[0];
-    let dy = max[1] - min[1];
-    let dz = max[2] - min[2];
+fn half_area(min: &[f32; 3], max: &[f32; 3]) -> f64 {
+    let dx = f64::from(max[0] - min[0]);
+    let dy = f64::from(max[1] - min[1]);
+    let dz = f64::from(max[2] - min[2]);
     if dx < 0.0 {
         return 0.0;
     }
@@ -305,53 +345,100 @@ fn half_area(min: &[f64; 3], max: &[f64; 3]) -> f64 {
 }
 
 #[inline(always)]
-fn grow(min: &mut [f64; 3], max: &mut [f64; 3], bmin: &[f64; 3], bmax: &[f64; 3]) {
+fn grow<T: Copy + PartialOrd>(min: &mut [T; 3], max: &mut [T; 3], bmin: &[T; 3], bmax: &[T; 3]) {
+    // Selects, not conditional stores: they compile to branch-free `minss`/`maxss` (inputs are
+    // never NaN).
     for k in 0..3 {
-        min[k] = min[k].min(bmin[k]);
-        max[k] = max[k].max(bmax[k]);
+        min[k] = if bmin[k] < min[k] { bmin[k] } else { min[k] };
+        max[k] = if bmax[k] > max[k] { bmax[k] } else { max[k] };
     }
 }
 
+/// Ranges at least this long are binned and bounded on all threads.
+const PAR_BIN_MIN: usize = 1 << 17;
+/// Chunk length of the parallel passes over a long range.
+const PAR_CHUNK: usize = 1 << 14;
+
 /// Bounds of a range: box of the triangles and box of their centroids.
 fn range_bounds(prims: &[Prim]) -> Bounds {
-    let mut min = [f64::INFINITY; 3];
-    let mut max = [f64::NEG_INFINITY; 3];
-    let mut cmin = [f64::INFINITY; 3];
-    let mut cmax = [f64::NEG_INFINITY; 3];
-    for p in prims {
-        grow(&mut min, &mut max, &p.min, &p.max);
-        grow(&mut cmin, &mut cmax, &p.c, &p.c);
+    let one = |ps: &[Prim]| {
+        let mut b = EMPTY_BIN;
+        for p in ps {
+            b.add(p, &p.c3());
+        }
+        b
+    };
+    // Min/max unions are exact, so the parallel reduction is order-independent.
+    let b = if prims.len() >= PAR_BIN_MIN {
+        prims.par_chunks(PAR_CHUNK).map(one).reduce(
+            || EMPTY_BIN,
+            |mut a, b| {
+                a.merge(&b);
+                a
+            },
+        )
+    } else {
+        one(prims)
+    };
+    (b.min, b.max, b.cmin, b.cmax)
+}
+
+/// Bins along axis `k` (bin of a centroid: `(c - c0) * scale`, clamped).
+#[inline(always)]
+fn bin_of(c: f32, c0: f32, scale: f32, nb: usize) -> usize {
+    (((c - c0) * scale) as usize).min(nb - 1)
+}
+
+fn fill_bins(prims: &[Prim], k: usize, c0: f32, scale: f32, nb: usize) -> [Bin; N_BINS] {
+    let one = |ps: &[Prim]| {
+        let mut bins = [EMPTY_BIN; N_BINS];
+        for p in ps {
+            let c = p.c3();
+            bins[bin_of(c[k], c0, scale, nb)].add(p, &c);
+        }
+        bins
+    };
+    if prims.len() >= PAR_BIN_MIN {
+        prims.par_chunks(PAR_CHUNK).map(one).reduce(
+            || [EMPTY_BIN; N_BINS],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    x.merge(y);
+                }
+                a
+            },
+        )
+    } else {
+        one(prims)
     }
-    (min, max, cmin, cmax)
 }
 
 /// The best SAH split of `prims` along axis `k` with 16 bins: (cost, bins on the left, bounds of the
 /// left and right halves), or `None` when every centroid falls in one bin.
-fn sah_axis(prims: &[Prim], k: usize, c0: f64, scale: f64) -> Option<(f64, usize, Bounds, Bounds)> {
+fn sah_axis(
+    prims: &[Prim],
+    k: usize,
+    c0: f32,
+    scale: f32,
+    nb: usize,
+) -> Option<(f64, usize, Bounds, Bounds)> {
     let n = prims.len();
-    let mut bins = [EMPTY_BIN; N_BINS];
-    for p in prims {
-        let b = (((p.c[k] - c0) * scale) as usize).min(N_BINS - 1);
-        let bin = &mut bins[b];
-        bin.n += 1;
-        grow(&mut bin.min, &mut bin.max, &p.min, &p.max);
-        grow(&mut bin.cmin, &mut bin.cmax, &p.c, &p.c);
-    }
+    let bins = fill_bins(prims, k, c0, scale, nb);
     let mut right_cost = [0.0f64; N_BINS];
-    let mut rmin = [f64::INFINITY; 3];
-    let mut rmax = [f64::NEG_INFINITY; 3];
+    let mut rmin = [f32::INFINITY; 3];
+    let mut rmax = [f32::NEG_INFINITY; 3];
     let mut rn = 0u32;
-    for b in (1..N_BINS).rev() {
+    for b in (1..nb).rev() {
         let bin = &bins[b];
         grow(&mut rmin, &mut rmax, &bin.min, &bin.max);
         rn += bin.n;
         right_cost[b] = half_area(&rmin, &rmax) * rn as f64;
     }
-    let mut lmin = [f64::INFINITY; 3];
-    let mut lmax = [f64::NEG_INFINITY; 3];
+    let mut lmin = [f32::INFINITY; 3];
+    let mut lmax = [f32::NEG_INFINITY; 3];
     let mut ln = 0u32;
     let mut best: Option<(f64, usize)> = None;
-    for b in 0..N_BINS - 1 {
+    for b in 0..nb - 1 {
         let bin = &bins[b];
         grow(&mut lmin, &mut lmax, &bin.min, &bin.max);
         ln += bin.n;
@@ -363,63 +450,50 @@ fn sah_axis(prims: &[Prim], k: usize, c0: f64, scale: f64) -> Option<(f64, usize
             best = Some((cost, b + 1));
         }
     }
-    best.map(|(cost, l)| (cost, l, bins_bounds(&bins[..l]), bins_bounds(&bins[l..])))
+    best.map(|(cost, l)| (cost, l, bins_bounds(&bins[..l]), bins_bounds(&bins[l..nb])))
 }
 
 /// A split: position and the bounds of both halves.
 type Split = Option<(usize, Bounds, Bounds)>;
 
-/// Decides how to split `prims` with bounds `bounds` (SAH), partitions it in place and returns the
-/// split position with the halves' bounds (taken from the bins, so no extra pass), or `None` for a
-/// leaf. Also returns the node's box.
-fn split_range(prims: &mut [Prim], bounds: Bounds, pad: f64) -> (Node, Split) {
+/// Decides how to split `prims` with bounds `bounds` (SAH), partitions it in place (using `scratch`,
+/// of the same length, for long ranges) and returns the split position with the halves' bounds
+/// (taken from the bins, so no extra pass), or `None` for a leaf.
+fn split_range(prims: &mut [Prim], bounds: Bounds, scratch: &mut [Prim]) -> Split {
     let n = prims.len();
-    let (mut min, mut max, cmin, cmax) = bounds;
-    let area = half_area(&min, &max);
-    for k in 0..3 {
-        min[k] -= pad;
-        max[k] += pad;
-    }
-    let leaf = Node { min, max, index: 0, count: n as u32 };
+    let (min, max, cmin, cmax) = bounds;
     if n <= MIN_SPLIT {
-        return (leaf, None);
+        return None;
     }
-    // Binned SAH along the axis of largest centroid extent (all three axes for tiny ranges).
-    let mut best: Option<(f64, usize, usize, Bounds, Bounds)> = None; // (cost, axis, left bins, ..)
-    let mut scale = [0.0; 3];
-    let widest = (0..3).fold(0, |w, k| if cmax[k] - cmin[k] > cmax[w] - cmin[w] { k } else { w });
-    for k in 0..3 {
-        let ext = cmax[k] - cmin[k];
-        let used = n <= SINGLE_AXIS_MIN || k == widest;
-        scale[k] = if ext > 0.0 && used { N_BINS as f64 / ext } else { 0.0 };
-        if scale[k] == 0.0 {
-            continue;
-        }
-        if let Some((cost, left_bins, lb, rb)) = sah_axis(prims, k, cmin[k], scale[k]) {
-            if best.as_ref().is_none_or(|b| cost < b.0) {
-                best = Some((cost, k, left_bins, lb, rb));
-            }
-        }
-    }
+    let area = half_area(&min, &max);
+    // Binned SAH along the axis of largest centroid extent.
+    let nb = n.min(N_BINS);
+    let axis = (0..3).fold(0, |w, k| if cmax[k] - cmin[k] > cmax[w] - cmin[w] { k } else { w });
+    let scale = nb as f32 / (cmax[axis] - cmin[axis]);
+    let best =
+        if scale > 0.0 && scale.is_finite() { sah_axis(prims, axis, cmin[axis], scale, nb) } else { None };
     match best {
-        Some((cost, axis, left_bins, lb, rb)) => {
+        Some((cost, left_bins, lb, rb)) => {
             let split_cost = TRAVERSAL_COST * area + cost;
             if n <= MAX_LEAF && split_cost >= area * n as f64 {
-                return (leaf, None);
+                return None;
             }
-            let (c0, s) = (cmin[axis], scale[axis]);
-            let goes_left = |p: &Prim| ((((p.c[axis] - c0) * s) as usize).min(N_BINS - 1)) < left_bins;
-            let mid = partition(prims, goes_left);
-            (leaf, Some((mid, lb, rb)))
+            let c0 = cmin[axis];
+            let goes_left = |p: &Prim| bin_of(p.c(axis), c0, scale, nb) < left_bins;
+            let mid = if n >= PAR_BIN_MIN {
+                partition_par(prims, scratch, goes_left)
+            } else {
+                partition(prims, goes_left)
+            };
+            Some((mid, lb, rb))
         }
         None => {
             // All centroids coincide: halve by position (only reached for n > MIN_SPLIT).
             if n <= MAX_LEAF {
-                (leaf, None)
+                None
             } else {
                 let m = n / 2;
-                let (lb, rb) = (range_bounds(&prims[..m]), range_bounds(&prims[m..]));
-                (leaf, Some((m, lb, rb)))
+                Some((m, range_bounds(&prims[..m]), range_bounds(&prims[m..])))
             }
         }
     }
@@ -427,37 +501,81 @@ fn split_range(prims: &mut [Prim], bounds: Bounds, pad: f64) -> (Node, Split) {
 
 /// In-place partition; returns the number of elements for which `left` holds (they come first).
 fn partition(idx: &mut [Prim], left: impl Fn(&Prim) -> bool) -> usize {
+    // Hoare's scheme: only misplaced pairs are swapped.
     let mut i = 0;
     let mut j = idx.len();
-    while i < j {
-        if left(&idx[i]) {
+    loop {
+        while i < j && left(&idx[i]) {
             i += 1;
-        } else {
-            j -= 1;
-            idx.swap(i, j);
         }
+        while i < j && !left(&idx[j - 1]) {
+            j -= 1;
+        }
+        if i >= j {
+            return i;
+        }
+        idx.swap(i, j - 1);
+        i += 1;
+        j -= 1;
     }
-    i
 }
 
+/// Stable partition on all threads through `scratch` (same length): count per chunk, scatter into
+/// `scratch` at prefix-sum offsets, copy back. The result does not depend on the thread count.
+fn partition_par(prims: &mut [Prim], scratch: &mut [Prim], left: impl Fn(&Prim) -> bool + Sync) -> usize {
+    let counts: Vec<usize> =
+        prims.par_chunks(PAR_CHUNK).map(|c| c.iter().filter(|p| left(p)).count()).collect();
+    let n_left: usize = counts.iter().sum();
+    // Split `scratch` into, per chunk, its left slice and its right slice (in chunk order).
+    let (mut sl, mut sr) = scratch.split_at_mut(n_left);
+    let mut outs: Vec<(&mut [Prim], &mut [Prim])> = Vec::with_capacity(counts.len());
+    for (chunk, &cl) in prims.chunks(PAR_CHUNK).zip(&counts) {
+        let (a, rest_l) = std::mem::take(&mut sl).split_at_mut(cl);
+        let (b, rest_r) = std::mem::take(&mut sr).split_at_mut(chunk.len() - cl);
+        sl = rest_l;
+        sr = rest_r;
+        outs.push((a, b));
+    }
+    prims.par_chunks(PAR_CHUNK).zip(outs.into_par_iter()).for_each(|(chunk, (a, b))| {
+        let (mut i, mut j) = (0, 0);
+        for p in chunk {
+            if left(p) {
+                a[i] = *p;
+                i += 1;
+            } else {
+                b[j] = *p;
+                j += 1;
+            }
+        }
+    });
+    prims
+        .par_chunks_mut(PAR_CHUNK)
+        .zip(scratch.par_chunks(PAR_CHUNK))
+        .for_each(|(d, s)| d.copy_from_slice(s));
+    n_left
+}
+
+/// A placeholder node (boxes are filled in once the tree is complete).
+const BLANK: Node = Node { min: [0.0; 3], max: [0.0; 3], index: 0, count: 0 };
+
 /// Builds the subtree of `idx` (positions `base ..` of the BVH order) on one thread. The returned
-/// nodes have their root at 0 and child indices relative to it.
-fn build_seq(idx: &mut [Prim], bounds: Bounds, base: usize, pad: f64) -> Vec<Node> {
+/// nodes have their root at 0 and child indices relative to it; boxes are left blank.
+fn build_seq(idx: &mut [Prim], bounds: Bounds, base: usize) -> Vec<Node> {
     let mut out = Vec::with_capacity(2 * idx.len() / 3 + 1);
-    out.push(Node { min: [0.0; 3], max: [0.0; 3], index: 0, count: 0 });
+    out.push(BLANK);
     let mut todo: Vec<(usize, usize, usize, Bounds)> = vec![(0, 0, idx.len(), bounds)];
     while let Some((node, s, e, b)) = todo.pop() {
-        let (mut nd, split) = split_range(&mut idx[s..e], b, pad);
-        match split {
+        let mut nd = BLANK;
+        match split_range(&mut idx[s..e], b, &mut []) {
             None => {
                 nd.index = (base + s) as u32;
+                nd.count = (e - s) as u32;
             }
             Some((m, lb, rb)) => {
                 let l = out.len();
-                out.push(nd);
-                out.push(nd);
+                out.push(BLANK);
+                out.push(BLANK);
                 nd.index = l as u32;
-                nd.count = 0;
                 todo.push((l + 1, s + m, e, rb));
                 todo.push((l, s, s + m, lb));
             }
@@ -467,37 +585,94 @@ fn build_seq(idx: &mut [Prim], bounds: Bounds, base: usize, pad: f64) -> Vec<Nod
     out
 }
 
-/// Builds in parallel: large ranges are split here and their halves built with `rayon::join`; the
-/// result is the same node array a sequential build of the same splits gives, up to layout.
-fn build_par(idx: &mut [Prim], bounds: Bounds, base: usize, pad: f64) -> Vec<Node> {
+/// The top of the tree, built in parallel: splits of large ranges with their halves, down to
+/// sequentially built subtrees.
+enum Top {
+    Split(Box<(Top, Top)>),
+    Seq(Vec<Node>),
+}
+
+/// Builds in parallel: large ranges are split here and their halves built with `rayon::join`.
+fn build_par(idx: &mut [Prim], scratch: &mut [Prim], bounds: Bounds, base: usize) -> Top {
     if idx.len() < PAR_BUILD_MIN {
-        return build_seq(idx, bounds, base, pad);
+        return Top::Seq(build_seq(idx, bounds, base));
     }
-    let (mut root, split) = split_range(idx, bounds, pad);
-    let Some((m, lb, rb)) = split else {
-        root.index = base as u32;
-        return vec![root];
+    let Some((m, lb, rb)) = split_range(idx, bounds, scratch) else {
+        let count = idx.len() as u32;
+        return Top::Seq(vec![Node { index: base as u32, count, ..BLANK }]);
     };
     let (li, ri) = idx.split_at_mut(m);
-    let (l, r) = rayon::join(|| build_par(li, lb, base, pad), || build_par(ri, rb, base + m, pad));
-    // Layout: [root, l.root, r.root, l.rest.., r.rest..].
-    let mut out = Vec::with_capacity(1 + l.len() + r.len());
-    root.index = 1;
-    root.count = 0;
-    out.push(root);
-    let shift = |mut nd: Node, off: u32| {
-        if !nd.is_leaf() {
-            nd.index += off;
+    // `scratch` is empty when the whole mesh is too small for parallel partitions.
+    let (ls, rs) = if scratch.is_empty() { (&mut [][..], &mut [][..]) } else { scratch.split_at_mut(m) };
+    let (l, r) = rayon::join(|| build_par(li, ls, lb, base), || build_par(ri, rs, rb, base + m));
+    Top::Split(Box::new((l, r)))
+}
+
+/// Number of nodes of the tree `t`.
+fn top_len(t: &Top) -> usize {
+    match t {
+        Top::Split(lr) => 1 + top_len(&lr.0) + top_len(&lr.1),
+        Top::Seq(v) => v.len(),
+    }
+}
+
+/// Writes `t` into `out` with its root at `out[slot]`: a split takes two fresh slots for its
+/// children (`[root, l.root, r.root, l.rest.., r.rest..]`), a sequential subtree is appended.
+fn flatten(t: Top, out: &mut Vec<Node>, slot: usize) {
+    match t {
+        Top::Split(lr) => {
+            let c = out.len();
+            out.push(BLANK);
+            out.push(BLANK);
+            out[slot] = Node { index: c as u32, ..BLANK };
+            let (l, r) = *lr;
+            flatten(l, out, c);
+            flatten(r, out, c + 1);
         }
-        nd
-    };
-    let l_off = 2u32; // l's node k >= 1 goes to k + 2
-    let r_off = (l.len() + 1) as u32; // r's node k >= 1 goes to k + l.len() + 1
-    out.push(shift(l[0], l_off));
-    out.push(shift(r[0], r_off));
-    out.extend(l[1..].iter().map(|&nd| shift(nd, l_off)));
-    out.extend(r[1..].iter().map(|&nd| shift(nd, r_off)));
-    out
+        Top::Seq(v) => {
+            let off = (out.len() - 1) as u32; // node k >= 1 goes to k + off
+            let shift = |mut nd: Node| {
+                if !nd.is_leaf() {
+                    nd.index += off;
+                }
+                nd
+            };
+            out[slot] = shift(v[0]);
+            out.extend(v[1..].iter().map(|&nd| shift(nd)));
+        }
+    }
+}
+
+/// Fills in the exact boxes, padded by `pad`: a leaf's from its triangles' corners (in parallel), an
+/// inner node's as the union of its children's (children always follow their parent).
+fn fill_boxes(nodes: &mut [Node], tris: &[[Point3; 3]], pad: f64) {
+    nodes.par_iter_mut().with_min_len(1024).for_each(|nd| {
+        if nd.is_leaf() {
+            let (mut min, mut max) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for t in &tris[nd.index as usize..(nd.index + nd.count) as usize] {
+                for p in t {
+                    let a = arr(p);
+                    grow(&mut min, &mut max, &a, &a);
+                }
+            }
+            for k in 0..3 {
+                min[k] -= pad;
+                max[k] += pad;
+            }
+            nd.min = min;
+            nd.max = max;
+        }
+    });
+    for i in (0..nodes.len()).rev() {
+        let nd = nodes[i];
+        if !nd.is_leaf() {
+            let (l, r) = (nodes[nd.index as usize], nodes[nd.index as usize + 1]);
+            let (mut min, mut max) = (l.min, l.max);
+            grow(&mut min, &mut max, &r.min, &r.max);
+            nodes[i].min = min;
+            nodes[i].max = max;
+        }
+    }
 }
 
 /// Interleaves the low 21 bits of three integers (x in bit 0).
@@ -547,7 +722,7 @@ impl Bvh {
         let tri = mesh.triangles();
         let scale = pos.iter().fold(0.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()).max(p.z.abs()));
         let pad = tol::BVH_BOX_PAD_REL * scale.max(1.0);
-        let prims: Vec<Prim> = tri
+        let mut prims: Vec<Prim> = tri
             .par_iter()
             .enumerate()
             .map(|(id, t)| {
@@ -558,14 +733,18 @@ impl Bvh {
                 let mut max = a;
                 grow(&mut min, &mut max, &b, &b);
                 grow(&mut min, &mut max, &c, &c);
-                let c = [0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1]), 0.5 * (min[2] + max[2])];
-                Prim { min, max, c, id: id as u32 }
+                Prim { min: min.map(|v| v as f32), max: max.map(|v| v as f32), id: id as u32 }
             })
             .collect();
-        let mut prims = prims;
         let bounds = range_bounds(&prims);
-        let nodes = build_par(&mut prims, bounds, 0, pad);
-        let idx: Vec<u32> = prims.iter().map(|p| p.id).collect();
+        let mut scratch: Vec<Prim> =
+            if n >= PAR_BIN_MIN { prims.par_iter().copied().collect() } else { Vec::new() };
+        let top = build_par(&mut prims, &mut scratch, bounds, 0);
+        drop(scratch);
+        let mut nodes = Vec::with_capacity(top_len(&top));
+        nodes.push(BLANK);
+        flatten(top, &mut nodes, 0);
+        let idx: Vec<u32> = prims.par_iter().map(|p| p.id).collect();
         drop(prims);
         let tris: Vec<[Point3; 3]> = idx
             .par_iter()
@@ -574,6 +753,7 @@ impl Bvh {
                 [pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]]
             })
             .collect();
+        fill_boxes(&mut nodes, &tris, pad);
         let qnodes = build_qnodes(&nodes);
         Bvh { nodes, qnodes, tris, ids: idx }
     }
@@ -906,6 +1086,57 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&s| s == 1));
+    }
+
+    #[test]
+    fn large_tree_is_valid_exact_and_independent_of_thread_count() {
+        // 2·260² = 135 200 triangles: above PAR_BIN_MIN, so the parallel binning and partition run.
+        let m = grid(260);
+        assert!(m.n_triangles() >= PAR_BIN_MIN);
+        let pool = |t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+        let b = pool(1).install(|| Bvh::build(&m));
+        let b3 = pool(3).install(|| Bvh::build(&m));
+        assert_eq!(b.ids, b3.ids);
+        assert_eq!(b.nodes.len(), b3.nodes.len());
+        for (x, y) in b.nodes.iter().zip(&b3.nodes) {
+            assert_eq!((x.min, x.max, x.index, x.count), (y.min, y.max, y.index, y.count));
+        }
+        // Every triangle in exactly one leaf, with its own corners; every box holds its leaf's
+        // corners or its children's boxes.
+        let mut seen = vec![0u32; m.n_triangles()];
+        for nd in &b.nodes {
+            let inside =
+                |lo: &[f64; 3], hi: &[f64; 3]| (0..3).all(|k| nd.min[k] <= lo[k] && hi[k] <= nd.max[k]);
+            if nd.is_leaf() {
+                for k in nd.index as usize..(nd.index + nd.count) as usize {
+                    seen[b.ids[k] as usize] += 1;
+                    assert_eq!(b.tris[k], m.triangle(b.ids[k] as usize));
+                    assert!(b.tris[k].iter().all(|p| inside(&arr(p), &arr(p))));
+                }
+            } else {
+                for c in [nd.index, nd.index + 1] {
+                    let c = &b.nodes[c as usize];
+                    assert!(inside(&c.min, &c.max));
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s == 1));
+        // Closest points against brute force.
+        for i in 0..20 {
+            let p = Point3::new(13.1 * i as f64 - 3.0, 250.0 - 11.7 * i as f64, 0.3 * i as f64 - 3.0);
+            let mut bd = f64::INFINITY;
+            let mut bt = u32::MAX;
+            for t in 0..m.n_triangles() {
+                let [x, y, z] = m.triangle(t);
+                let r = closest_point_triangle(&p, &x, &y, &z);
+                if r.distance_squared < bd {
+                    bd = r.distance_squared;
+                    bt = t as u32;
+                }
+            }
+            let h = b.closest_point(&p).unwrap();
+            assert_eq!((h.distance_squared, h.triangle), (bd, bt));
+        }
     }
 
     #[test]

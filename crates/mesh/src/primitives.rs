@@ -73,6 +73,20 @@ pub fn icosphere(center: Point3, radius: f64, levels: u32) -> TriMesh {
     TriMesh::from_parts_trusted(v.iter().map(|d| center + d * radius).collect(), f)
 }
 
+/// The right tetrahedron with corners at the origin and the three unit points on the axes (mm):
+/// closed, outward, volume 1/6, area 3/2 + √3/2.
+pub fn unit_tetrahedron() -> TriMesh {
+    TriMesh::from_parts_trusted(
+        vec![
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(0.0, 1.0, 0.0),
+            Point3::new(0.0, 0.0, 1.0),
+        ],
+        vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    )
+}
+
 /// An `n × n`-cell grid in the plane z = 0 spanning `[0, n·h]²` (mm), two triangles per cell, normals +z.
 pub fn grid(n: u32, h: f64) -> TriMesh {
     let mut p = Vec::with_capacity(((n + 1) * (n + 1)) as usize);

@@ -423,16 +423,7 @@ mod tests {
     use jawcad_core::Point3;
 
     fn tetra() -> TriMesh {
-        TriMesh::new(
-            vec![
-                Point3::new(0.0, 0.0, 0.0),
-                Point3::new(1.0, 0.0, 0.0),
-                Point3::new(0.0, 1.0, 0.0),
-                Point3::new(0.0, 0.0, 1.0),
-            ],
-            vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-        )
-        .unwrap()
+        crate::primitives::unit_tetrahedron()
     }
 
     #[test]

@@ -4,75 +4,12 @@
 //! Run: `cargo run --release -p jawcad-render --example render_speed [-- OUT.png]`
 //! (writes the picture to OUT.png, default `/tmp/render_speed.png`).
 
-use jawcad_core::Point3;
 use jawcad_mesh::TriMesh;
 use jawcad_render::{render, ColorMap, ColorMapKind, Layer, RenderOptions, Rgb};
-use std::collections::HashMap;
 use std::time::Instant;
 
 fn icosphere(r: f64, level: u32) -> TriMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let norm = |p: [f64; 3]| {
-        let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-        [p[0] / l, p[1] / l, p[2] / l]
-    };
-    let mut v: Vec<[f64; 3]> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .into_iter()
-    .map(norm)
-    .collect();
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..level {
-        let mut cache: HashMap<(u32, u32), u32> = HashMap::with_capacity(f.len() * 2);
-        let mut nf = Vec::with_capacity(f.len() * 4);
-        for &[a, b, c] in &f {
-            let mut mid = |a: u32, b: u32| {
-                *cache.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                    let (p, q) = (v[a as usize], v[b as usize]);
-                    v.push(norm([p[0] + q[0], p[1] + q[1], p[2] + q[2]]));
-                    (v.len() - 1) as u32
-                })
-            };
-            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
-            nf.extend_from_slice(&[[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = nf;
-    }
-    let pos = v.iter().map(|p| Point3::new(r * p[0], r * p[1], r * p[2])).collect();
-    TriMesh::new(pos, f).expect("valid icosphere")
+    jawcad_mesh::primitives::icosphere(jawcad_core::Point3::origin(), r, level)
 }
 
 /// Process CPU time (user + system, s) from `/proc/self/stat` (Linux, 100 ticks/s); `None` elsewhere.
