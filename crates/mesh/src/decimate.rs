@@ -19,7 +19,10 @@
 //! order within a block, to 1/128 relative), the 64 regions in parallel: a collapse is made in the
 //! parallel phase only when every vertex it reads or writes lies in its region, and each region
 //! removes at most its share of the pass's triangles; collapses touching two regions are then
-//! made serially in global cost order. So the output does not depend on the number of threads
+//! made in the 5³ cells of the grid shifted by half a region (in parallel, each cell in cost order
+//! and under the same rule), and the few left touching two shifted cells serially in global cost
+//! order. A pass that removes under 1/8 of what it had to do makes the next pass rank every edge
+//! (no sampled threshold). So the output does not depend on the number of threads
 //! (checked by a test), and the target count is met exactly when it is reachable.
 //!
 //! Guarantees, for every collapse: the link condition holds (Dey et al. 1999; the common
@@ -130,12 +133,17 @@ const PASS_COST_FACTOR: f64 = 1.5;
 /// Vertex ranges of the incidence rebuild (a fixed number, so work splits the same way on any
 /// machine; the result does not depend on it anyway).
 const REBUILD_PARTS: usize = 4;
+/// Triangles per chunk when finding the triangle span of each rebuild part.
+const SPAN_CHUNK: usize = 16_384;
 /// Passes with fewer candidates than this run serially in global cost order.
 const MIN_PARALLEL_CANDIDATES: usize = 20_000;
 /// Spatial blocks per axis for the visiting order of collapses.
 const BLOCKS_PER_AXIS: usize = 32;
 /// Blocks per axis of one parallel region (so 4³ = 64 regions).
 const RBLOCKS: usize = 8;
+/// Cells of the grid shifted by half a region (5³).
+const N_SHIFTED: usize =
+    (BLOCKS_PER_AXIS / RBLOCKS + 1) * (BLOCKS_PER_AXIS / RBLOCKS + 1) * (BLOCKS_PER_AXIS / RBLOCKS + 1);
 const N_REGIONS: usize =
     (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS) * (BLOCKS_PER_AXIS / RBLOCKS);
 
@@ -259,19 +267,55 @@ impl Incidence {
         let n = self.cursor.len();
         let parts = REBUILD_PARTS.min(n.max(1));
         let bounds: Vec<usize> = (0..=parts).map(|i| i * n / parts).collect();
+        // Triangle span of each part: from the first to the last triangle with a corner in it
+        // (min / max reductions, so independent of the split). The triangles are kept in spatial
+        // order, so each part scans only a fraction of them.
+        let spans: Vec<(usize, usize)> = {
+            let b = &bounds;
+            tris.par_chunks(SPAN_CHUNK)
+                .enumerate()
+                .map(|(ci, ch)| {
+                    let mut sp = [(usize::MAX, 0usize); REBUILD_PARTS];
+                    for (j, t) in ch.iter().enumerate() {
+                        let mn = t[0].min(t[1]).min(t[2]) as usize;
+                        let mx = t[0].max(t[1]).max(t[2]) as usize;
+                        for (p, s) in sp.iter_mut().enumerate().take(parts) {
+                            if mx >= b[p] && mn < b[p + 1] {
+                                let at = ci * SPAN_CHUNK + j;
+                                s.0 = s.0.min(at);
+                                s.1 = s.1.max(at + 1);
+                            }
+                        }
+                    }
+                    sp
+                })
+                .reduce(
+                    || [(usize::MAX, 0usize); REBUILD_PARTS],
+                    |mut x, y| {
+                        for (a, b) in x.iter_mut().zip(y) {
+                            *a = (a.0.min(b.0), a.1.max(b.1));
+                        }
+                        x
+                    },
+                )
+                .iter()
+                .take(parts)
+                .map(|&(lo, hi)| if lo >= hi { (0, 0) } else { (lo, hi) })
+                .collect()
+        };
         // Counts, into off[v + 1].
         {
             let mut rest = &mut self.off[1..];
             let mut chunks = Vec::with_capacity(parts);
             for i in 0..parts {
                 let (c, r) = rest.split_at_mut(bounds[i + 1] - bounds[i]);
-                chunks.push((bounds[i] as u32, c));
+                chunks.push((bounds[i] as u32, c, spans[i]));
                 rest = r;
             }
-            chunks.into_par_iter().for_each(|(lo, c)| {
+            chunks.into_par_iter().for_each(|(lo, c, (t0, t1))| {
                 c.iter_mut().for_each(|x| *x = 0);
                 let hi = lo + c.len() as u32;
-                for t in tris {
+                for t in &tris[t0..t1] {
                     for &v in t {
                         if v >= lo && v < hi {
                             c[(v - lo) as usize] += 1;
@@ -299,14 +343,14 @@ impl Incidence {
             let (f, fr) = fan_rest.split_at_mut(len);
             let (o, or) = own_rest.split_at_mut(len);
             let (c, cr) = cur_rest.split_at_mut(hi - lo);
-            chunks.push((lo as u32, off[lo], f, o, c));
+            chunks.push((lo as u32, off[lo], f, o, c, spans[i]));
             fan_rest = fr;
             own_rest = or;
             cur_rest = cr;
         }
-        chunks.into_par_iter().for_each(|(lo, base, f, o, c)| {
+        chunks.into_par_iter().for_each(|(lo, base, f, o, c, (t0, t1))| {
             let hi = lo + c.len() as u32;
-            for t in tris {
+            for t in &tris[t0..t1] {
                 for k in 0..3 {
                     let v = t[k];
                     if v >= lo && v < hi {
@@ -487,6 +531,29 @@ impl State {
     }
 }
 
+/// Which collapses a greedy run may make: every vertex read or written must lie inside.
+#[derive(Clone, Copy)]
+enum Region<'a> {
+    /// No restriction (serial runs).
+    All,
+    /// A vertex index range (a region of the 4³ grid).
+    Range(u32, u32),
+    /// A cell of the grid shifted by half a region (`shifted[v]` is the cell of vertex `v`), for
+    /// the seams of the first grid.
+    Shifted(u8, &'a [u8]),
+}
+
+impl Region<'_> {
+    #[inline]
+    fn inside(&self, v: u32) -> bool {
+        match *self {
+            Region::All => true,
+            Region::Range(lo, hi) => v >= lo && v < hi,
+            Region::Shifted(r, cell) => cell[v as usize] == r,
+        }
+    }
+}
+
 /// What one greedy run (a region, the seams, or a whole pass) did.
 #[derive(Default)]
 struct GreedyOut {
@@ -509,7 +576,7 @@ fn greedy(
     inc: &Incidence,
     keys: &[u64],
     blocked: bool,
-    region: Option<(u32, u32)>,
+    region: Region<'_>,
     need: usize,
     cos_min: f64,
 ) -> GreedyOut {
@@ -745,6 +812,24 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         let per_region = (RBLOCKS * RBLOCKS * RBLOCKS) as u16;
         (0..=N_REGIONS).map(|r| vblock.partition_point(|&b| b / per_region < r as u16) as u32).collect()
     };
+    // Cell of every vertex in the grid shifted by half a region (RBLOCKS / 2 blocks per axis).
+    let scell: Vec<u8> = {
+        let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
+        let rpa = BLOCKS_PER_AXIS / RBLOCKS;
+        let table: Vec<u8> = (0..BLOCKS_PER_AXIS * BLOCKS_PER_AXIS * BLOCKS_PER_AXIS)
+            .map(|b| {
+                let (region, local) = (b / per_region, b % per_region);
+                let c = [
+                    (region % rpa) * RBLOCKS + local % RBLOCKS,
+                    (region / rpa % rpa) * RBLOCKS + local / RBLOCKS % RBLOCKS,
+                    (region / (rpa * rpa)) * RBLOCKS + local / (RBLOCKS * RBLOCKS),
+                ];
+                let s = c.map(|x| (x + RBLOCKS / 2) / RBLOCKS);
+                (s[0] + (rpa + 1) * (s[1] + (rpa + 1) * s[2])) as u8
+            })
+            .collect();
+        vblock.par_iter().with_min_len(4096).map(|&b| table[b as usize]).collect()
+    };
     let st = State {
         pos: pos
             .par_iter()
@@ -892,16 +977,48 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 .into_par_iter()
                 .map(|r| {
                     let keys = &order_r[bounds[r]..bounds[r + 1]];
-                    greedy(st_r, inc_r, keys, true, Some((rs[r], rs[r + 1])), budget(r), cos_min)
+                    greedy(st_r, inc_r, keys, true, Region::Range(rs[r], rs[r + 1]), budget(r), cos_min)
                 })
                 .collect();
             let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
             let mut seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
             seams.par_sort_unstable();
-            runs.push(greedy(&st, &inc, &seams, false, None, left, cos_min));
+            // The seams lie inside the cells of the grid shifted by half a region: run those cells
+            // in parallel (each in global cost order, with its share of what is left), then the
+            // few collapses that cross a shifted cell too, serially.
+            let mut counts = vec![0usize; N_SHIFTED + 1];
+            for &k in &seams {
+                counts[scell[inc.own[(k & 0xffff_ffff) as usize] as usize] as usize + 1] += 1;
+            }
+            for i in 0..N_SHIFTED {
+                counts[i + 1] += counts[i];
+            }
+            let sbounds = counts.clone();
+            let mut bucketed = vec![0u64; seams.len()];
+            for &k in &seams {
+                let c = &mut counts[scell[inc.own[(k & 0xffff_ffff) as usize] as usize] as usize];
+                bucketed[*c] = k;
+                *c += 1;
+            }
+            let stotal = seams.len().max(1) as u128;
+            let sbudget =
+                |r: usize| ((left as u128 * (sbounds[r + 1] - sbounds[r]) as u128) / stotal) as usize;
+            let (st_r, inc_r, bk, sc) = (&st, &inc, &bucketed, &scell);
+            let mut sruns: Vec<GreedyOut> = (0..N_SHIFTED)
+                .into_par_iter()
+                .map(|r| {
+                    let keys = &bk[sbounds[r]..sbounds[r + 1]];
+                    greedy(st_r, inc_r, keys, false, Region::Shifted(r as u8, sc), sbudget(r), cos_min)
+                })
+                .collect();
+            let left2 = left - sruns.iter().map(|r| r.removed).sum::<usize>().min(left);
+            let mut rest: Vec<u64> = sruns.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
+            rest.par_sort_unstable();
+            runs.append(&mut sruns);
+            runs.push(greedy(&st, &inc, &rest, false, Region::All, left2, cos_min));
             runs
         } else {
-            vec![greedy(&st, &inc, &order, false, None, need, cos_min)]
+            vec![greedy(&st, &inc, &order, false, Region::All, need, cos_min)]
         };
         let mut pass_collapses = 0usize;
         for r in &runs {
@@ -922,7 +1039,9 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             full_rank = true;
             continue;
         }
-        full_rank = false;
+        // A pass that removed little means the sampled threshold starves it: rank every edge next.
+        let removed_now: usize = runs.iter().map(|r| r.removed).sum();
+        full_rank = removed_now * 8 < need;
         // 5. Apply the pass: remap corners, drop the collapsed triangles.
         let st_r = &st;
         spare.clear();
@@ -989,7 +1108,7 @@ fn try_collapse(
     a: u32,
     b: u32,
     cos_min: f64,
-    region: Option<(u32, u32)>,
+    region: Region<'_>,
     budget: usize,
 ) -> Result<usize, Reject> {
     // Gather both fans in the current state: (next, prev) of each live triangle not on the edge.
@@ -1021,8 +1140,8 @@ fn try_collapse(
             nr += 1;
         }
     }
-    if let Some((lo, hi)) = region {
-        let inside = |v: u32| v >= lo && v < hi;
+    if !matches!(region, Region::All) {
+        let inside = |v: u32| region.inside(v);
         if !(inside(a) && inside(b) && ring[..nr].iter().all(|q| inside(q.0) && inside(q.1))) {
             return Err(Reject::Seam);
         }
@@ -1036,30 +1155,26 @@ fn try_collapse(
     // Link condition: every common neighbour of a and b is opposite the edge. The ring excludes
     // the edge triangles, so count the distinct vertices in both rings and compare with the number
     // of opposite vertices found in both rings.
-    let mut common = 0usize;
-    for i in 0..nr {
-        if ring[i].2 != 0 {
-            continue;
-        }
-        for (j, x) in [ring[i].0, ring[i].1].into_iter().enumerate() {
-            let seen_before =
-                ring[..i].iter().any(|r| r.2 == 0 && (r.0 == x || r.1 == x)) || (j == 1 && ring[i].0 == x);
-            if seen_before {
-                continue;
+    let mut va = [0u32; 2 * MAX_FAN];
+    let mut vb = [0u32; 2 * MAX_FAN];
+    let (mut na, mut nb) = (0usize, 0usize);
+    for r in &ring[..nr] {
+        if r.2 == 0 {
+            for x in [r.0, r.1] {
+                if !va[..na].contains(&x) {
+                    va[na] = x;
+                    na += 1;
+                }
             }
-            if ring[..nr].iter().any(|r| r.2 != 0 && (r.0 == x || r.1 == x)) {
-                common += 1;
-            }
+        } else {
+            vb[nb] = r.0;
+            vb[nb + 1] = r.1;
+            nb += 2;
         }
     }
-    let mut opp_common = 0;
-    for &c in &opp[..nopp] {
-        let in_a = ring[..nr].iter().any(|r| r.2 == 0 && (r.0 == c || r.1 == c));
-        let in_b = ring[..nr].iter().any(|r| r.2 != 0 && (r.0 == c || r.1 == c));
-        if in_a && in_b {
-            opp_common += 1;
-        }
-    }
+    let (va, vb) = (&va[..na], &vb[..nb]);
+    let common = va.iter().filter(|x| vb.contains(x)).count();
+    let opp_common = opp[..nopp].iter().filter(|c| va.contains(c) && vb.contains(c)).count();
     if common != opp_common {
         return Err(Reject::Topology);
     }
