@@ -9,6 +9,9 @@ use jawcad_mesh::smooth::BoundaryPolicy;
 use jawcad_mesh::TriMesh;
 use std::collections::HashMap;
 
+mod check_util;
+use check_util::assert_closed_manifold;
+
 /// Icosphere of radius `r` about the origin with `levels` 1-to-4 subdivisions (outward, closed).
 fn icosphere(r: f64, levels: u32) -> TriMesh {
     jawcad_mesh::primitives::icosphere(Point3::origin(), r, levels)
@@ -17,45 +20,6 @@ fn icosphere(r: f64, levels: u32) -> TriMesh {
 /// n×n-cell grid in the plane z = 0 spanning [0, n·h]², normals +z.
 fn grid(n: u32, h: f64) -> TriMesh {
     jawcad_mesh::primitives::grid(n, h)
-}
-
-/// Checks that every directed edge occurs once and its reverse once (closed, consistently
-/// oriented, edge-manifold), that every vertex fan is a single cycle (vertex-manifold), and
-/// returns the Euler characteristic V - E + F over the referenced vertices.
-fn assert_closed_manifold(m: &TriMesh) -> i64 {
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
-    for t in m.triangles() {
-        assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "degenerate triangle {t:?}");
-        for k in 0..3 {
-            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
-        }
-    }
-    for (&(a, b), &c) in &directed {
-        assert_eq!(c, 1, "directed edge {a}->{b} used {c} times");
-        assert_eq!(directed.get(&(b, a)), Some(&1), "edge {a}-{b} is a boundary");
-    }
-    // Fans: next-of map per vertex must form one cycle.
-    let mut fan: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
-    for t in m.triangles() {
-        for k in 0..3 {
-            fan.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
-        }
-    }
-    for (v, f) in &fan {
-        let next: HashMap<u32, u32> = f.iter().map(|&(a, b)| (a, b)).collect();
-        let start = f[0].0;
-        let mut cur = start;
-        let mut steps = 0;
-        loop {
-            cur = next[&cur];
-            steps += 1;
-            if cur == start || steps > f.len() {
-                break;
-            }
-        }
-        assert_eq!(steps, f.len(), "vertex {v} has several fans");
-    }
-    fan.len() as i64 - (directed.len() / 2) as i64 + m.n_triangles() as i64
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 use jawcad_core::Point3;
 use jawcad_mesh::TriMesh;
+use std::collections::HashMap;
 
 /// Axis-aligned cube of side `a` with its minimum corner at `o`, 12 outward triangles.
 pub fn cube_at(a: f64, o: [f64; 3]) -> TriMesh {
@@ -142,4 +143,43 @@ pub fn soup(m: &TriMesh) -> TriMesh {
 pub fn inverted(m: &TriMesh) -> TriMesh {
     let t = m.triangles().iter().map(|t| [t[0], t[2], t[1]]).collect();
     TriMesh::new(m.positions().to_vec(), t).unwrap()
+}
+
+/// Checks that every directed edge occurs once and its reverse once (closed, consistently
+/// oriented, edge-manifold), that every vertex fan is a single cycle (vertex-manifold), and
+/// returns the Euler characteristic V - E + F over the referenced vertices.
+pub fn assert_closed_manifold(m: &TriMesh) -> i64 {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in m.triangles() {
+        assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "degenerate triangle {t:?}");
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    for (&(a, b), &c) in &directed {
+        assert_eq!(c, 1, "directed edge {a}->{b} used {c} times");
+        assert_eq!(directed.get(&(b, a)), Some(&1), "edge {a}-{b} is a boundary");
+    }
+    // Fans: next-of map per vertex must form one cycle.
+    let mut fan: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
+    for t in m.triangles() {
+        for k in 0..3 {
+            fan.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
+        }
+    }
+    for (v, f) in &fan {
+        let next: HashMap<u32, u32> = f.iter().map(|&(a, b)| (a, b)).collect();
+        let start = f[0].0;
+        let mut cur = start;
+        let mut steps = 0;
+        loop {
+            cur = next[&cur];
+            steps += 1;
+            if cur == start || steps > f.len() {
+                break;
+            }
+        }
+        assert_eq!(steps, f.len(), "vertex {v} has several fans");
+    }
+    fan.len() as i64 - (directed.len() / 2) as i64 + m.n_triangles() as i64
 }
