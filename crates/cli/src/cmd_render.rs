@@ -2,39 +2,9 @@
 
 use crate::Ctx;
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use jawcad_render::{ColorMap, ColorMapKind, Layer, RenderOptions, Rgb, View};
 use std::path::PathBuf;
-
-/// Standard views.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ViewArg {
-    /// From anterior (−y), +z up.
-    Front,
-    /// From posterior (+y).
-    Back,
-    /// From the patient's left (+x).
-    Left,
-    /// From the patient's right (−x).
-    Right,
-    /// From superior (+z).
-    Top,
-    /// From inferior (−z).
-    Bottom,
-    /// From anterior-left-superior.
-    Iso,
-}
-
-/// Colour maps.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum MapArg {
-    /// Perceptually uniform, sequential.
-    Viridis,
-    /// High-contrast rainbow.
-    Turbo,
-    /// Diverging blue–white–red, symmetric about 0 (signed distances).
-    Coolwarm,
-}
 
 /// `render`.
 #[derive(Args)]
@@ -45,21 +15,17 @@ pub struct RenderArgs {
     /// Output PNG.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Standard view (ignored when --azimuth/--elevation are given).
-    #[arg(long, value_enum, default_value = "iso")]
-    pub view: ViewArg,
-    /// Camera azimuth (degrees from the front towards the patient's left, about +z).
-    #[arg(long, requires = "elevation")]
-    pub azimuth: Option<f64>,
-    /// Camera elevation (degrees above the horizontal plane).
-    #[arg(long, requires = "azimuth")]
-    pub elevation: Option<f64>,
+    /// front, back, left, right, top, bottom, iso, or AZIMUTH,ELEVATION in degrees (azimuth from the
+    /// front towards the patient's left about +z; elevation above the horizontal plane), e.g. "30,15".
+    #[arg(long, default_value = "iso", value_parser = parse_view, allow_hyphen_values = true)]
+    pub view: View,
     /// Colours, one per mesh, as #rrggbb (cycled).
     #[arg(long, value_delimiter = ',')]
     pub colors: Vec<String>,
-    /// Colour the first mesh by its per-vertex quality (PLY) with this map.
-    #[arg(long, value_enum)]
-    pub scalars: Option<MapArg>,
+    /// Colour the first mesh by its per-vertex quality (PLY) with this map: viridis, turbo or coolwarm
+    /// (diverging, symmetric about 0, for signed distances).
+    #[arg(long, value_parser = parse_map)]
+    pub scalars: Option<ColorMapKind>,
     /// Scalar range as MIN,MAX (default: the data's range; symmetric for coolwarm).
     #[arg(long, value_delimiter = ',', num_args = 2)]
     pub range: Option<Vec<f64>>,
@@ -81,6 +47,14 @@ pub struct RenderArgs {
     /// Draw silhouette and crease edges.
     #[arg(long)]
     pub edges: bool,
+}
+
+fn parse_view(s: &str) -> Result<View, String> {
+    View::parse(s).ok_or_else(|| format!("'{s}' is not a view name nor AZIMUTH,ELEVATION"))
+}
+
+fn parse_map(s: &str) -> Result<ColorMapKind, String> {
+    ColorMapKind::parse(s).ok_or_else(|| format!("'{s}' is not viridis, turbo or coolwarm"))
 }
 
 const PALETTE: [&str; 6] = ["#e3dac9", "#6fa8dc", "#e06666", "#93c47d", "#f6b26b", "#8e7cc3"];
@@ -113,31 +87,15 @@ pub fn run(a: RenderArgs, _ctx: &Ctx) -> Result<()> {
         }
         layers.push(l);
     }
-    let view = match (a.azimuth, a.elevation) {
-        (Some(az), Some(el)) => View::Custom { azimuth_deg: az, elevation_deg: el },
-        _ => match a.view {
-            ViewArg::Front => View::Front,
-            ViewArg::Back => View::Back,
-            ViewArg::Left => View::Left,
-            ViewArg::Right => View::Right,
-            ViewArg::Top => View::Top,
-            ViewArg::Bottom => View::Bottom,
-            ViewArg::Iso => View::Iso,
-        },
-    };
-    let color_map = a.scalars.map(|k| ColorMap {
-        kind: match k {
-            MapArg::Viridis => ColorMapKind::Viridis,
-            MapArg::Turbo => ColorMapKind::Turbo,
-            MapArg::Coolwarm => ColorMapKind::CoolWarm,
-        },
+    let color_map = a.scalars.map(|kind| ColorMap {
+        kind,
         range: a.range.as_ref().map(|r| (r[0], r[1])),
         label: a.label.clone(),
     });
     let opts = RenderOptions {
         width: a.width,
         height: a.height,
-        view,
+        view: a.view,
         legend: color_map.is_some(),
         color_map,
         edges: a.edges,

@@ -126,6 +126,26 @@ fn demo_render_repair_and_distance_run_end_to_end() {
         "--height",
         "240",
     ]);
+    // A camera by azimuth/elevation; a bad view is a clear error and writes nothing.
+    let p3 = d.path().join("v3.png");
+    jawcad(&[
+        "render",
+        stl.to_str().unwrap(),
+        "-o",
+        p3.to_str().unwrap(),
+        "--view",
+        "-30,15",
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ]);
+    let bad = d.path().join("bad.png");
+    let r = Command::new(env!("CARGO_BIN_EXE_jawcad"))
+        .args(["render", stl.to_str().unwrap(), "-o", bad.to_str().unwrap(), "--view", "sideways"])
+        .output()
+        .unwrap();
+    assert!(!r.status.success() && !bad.exists());
     let png = read(&p1);
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     assert_eq!(png, read(&p2));

@@ -62,16 +62,7 @@ fn ratio_target_and_option_errors() {
     let bad = DecimateOptions { max_normal_change_deg: 120.0, ..DecimateOptions::to_triangles(10) };
     assert!(decimate(&input, &bad).is_err());
     // A tetrahedron cannot be decimated without losing closedness: nothing happens.
-    let tet = TriMesh::new(
-        vec![
-            Point3::new(0.0, 0.0, 0.0),
-            Point3::new(1.0, 0.0, 0.0),
-            Point3::new(0.0, 1.0, 0.0),
-            Point3::new(0.0, 0.0, 1.0),
-        ],
-        vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-    )
-    .unwrap();
+    let tet = jawcad_mesh::primitives::unit_tetrahedron();
     let (out, rep) = decimate(&tet, &DecimateOptions::to_triangles(0)).unwrap();
     assert_eq!(out.n_triangles(), 4);
     assert!(!rep.target_reached);

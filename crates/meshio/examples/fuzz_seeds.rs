@@ -3,8 +3,6 @@
 //!
 //! `cargo run -p jawcad-meshio --example fuzz_seeds -- fuzz/corpus`
 
-use jawcad_core::Point3;
-use jawcad_mesh::TriMesh;
 use jawcad_meshio::{bad_input_cases, write_mesh_to, MeshFormat, PlyEncoding};
 use std::path::PathBuf;
 
@@ -18,16 +16,7 @@ fn main() -> std::io::Result<()> {
     };
     let mut files: Vec<(String, Vec<u8>)> =
         bad_input_cases().into_iter().map(|c| (c.file_name.to_string(), c.bytes)).collect();
-    let mut m = TriMesh::new(
-        vec![
-            Point3::new(0.0, 0.0, 0.0),
-            Point3::new(1.0, 0.0, 0.0),
-            Point3::new(0.0, 1.0, 0.0),
-            Point3::new(0.0, 0.0, 1.0),
-        ],
-        vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-    )
-    .expect("valid tetrahedron");
+    let mut m = jawcad_mesh::primitives::unit_tetrahedron();
     m.set_vertex_colors(Some(vec![[1, 2, 3, 4]; 4])).expect("4 colours");
     m.set_vertex_quality(Some(vec![0.5; 4])).expect("4 values");
     for (f, name) in [
