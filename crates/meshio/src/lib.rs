@@ -26,6 +26,7 @@
 
 pub mod corpus;
 mod error;
+pub mod markups;
 pub mod obj;
 pub mod ply;
 pub mod stl;
