@@ -21,6 +21,9 @@ pub enum Place {
         /// Byte offset inside the (decompressed) entry.
         offset: u64,
     },
+    /// A path into a structured document, e.g. `markups[0].controlPoints[3].position` in a
+    /// Slicer markups JSON file.
+    Path(String),
 }
 
 impl fmt::Display for Place {
@@ -30,6 +33,7 @@ impl fmt::Display for Place {
             Place::Byte(b) => write!(f, "byte {b}"),
             Place::Line(l) => write!(f, "line {l}"),
             Place::Entry { entry, offset } => write!(f, "entry {entry} byte {offset}"),
+            Place::Path(p) => write!(f, "{p}"),
         }
     }
 }

@@ -36,6 +36,11 @@ mod zip;
 
 pub use corpus::{bad_input_cases, write_bad_input_corpus, BadInputCase, Expected};
 pub use error::{MeshIoError, Place};
+pub use markups::{
+    read_markups_json, read_markups_json_all, read_point_list, read_pp, write_markups_json,
+    write_markups_json_to, write_point_list, write_pp, write_pp_to, CoordinateSystem, MarkupSelect,
+    MarkupsWriteOptions, PointFormat, PointList, PointListKind,
+};
 pub use obj::{read_obj, write_obj};
 pub use ply::{read_ply, write_ply};
 pub use stl::{read_stl, read_stl_ascii, read_stl_binary, write_stl_ascii, write_stl_binary};
