@@ -67,3 +67,14 @@ pub const SLICE_SPACING_REL_TOL: f64 = 1e-2;
 /// difference of 1e-12 is at most 1.4e-6 rad (8e-5°, next to flat) of angle, and far less at larger
 /// angles: below any difference that matters for the patch's shape.
 pub const DIHEDRAL_COS_TIE: f64 = 1e-12;
+
+/// Smallest |cosine| between the in-plane direction into a surface patch at a boolean seam and the
+/// other surface's normal for the seam to decide the patch's inside/outside side. Below it the two
+/// surfaces meet (nearly) tangentially (within ~0.06°) and the side is not trusted in `f64`: the
+/// boolean reports a degenerate configuration instead of guessing.
+pub const BOOLEAN_SEAM_COS_MIN: f64 = 1e-3;
+
+/// Shortest edge (mm) a generated output mesh (a swept plate, a cutter) may have: 1 µm, the issue's
+/// bar for printable output (the plate paper's STL had a 7·10⁻⁹ mm edge). Generators refuse
+/// parameters that would go under it instead of writing slivers.
+pub const MIN_OUTPUT_EDGE_MM: f64 = 1e-3;

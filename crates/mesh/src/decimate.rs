@@ -126,13 +126,17 @@ const PLOCK: u32 = 1 << 8;
 const BOUNDARY_WEIGHT: f64 = 10.0;
 /// Largest neighbour list a collapse examines; beyond it the collapse is rejected (topology).
 const MAX_FAN: usize = 96;
-/// A pass collapses edges up to this multiple of the cost at the goal rank (meshoptimizer's 1.5:
-/// many cheap edges are skipped because a neighbour collapsed first, so the bound must be looser
-/// than the goal itself).
-const PASS_COST_FACTOR: f64 = 1.5;
 /// Vertex ranges of the incidence rebuild (a fixed number, so work splits the same way on any
 /// machine; the result does not depend on it anyway).
 const REBUILD_PARTS: usize = 4;
+/// Cost bits kept in the keys of region runs: the order within a block is by cost to 1/128
+/// relative, then by fan slot (coarser keys leave more ties to the spatial order of the slots).
+const KEY_COST_MASK: u32 = 0xffff_0000;
+/// A pass keeps at most about this many times its goal number of collapses as candidates
+/// (the cheapest).
+const RANK_CUT: usize = 3;
+/// Vertices per chunk of the incidence update after a pass.
+const ADVANCE_CHUNK: usize = 8192;
 /// Triangles per chunk when finding the triangle span of each rebuild part.
 const SPAN_CHUNK: usize = 16_384;
 /// Passes with fewer candidates than this run serially in global cost order.
@@ -365,6 +369,84 @@ impl Incidence {
         });
     }
 
+    /// Writes into `next` the incidence after a pass, from this one and the pass's collapses:
+    /// every surviving vertex keeps its live triangles (corners remapped; a triangle with two equal
+    /// corners is gone), and a vertex that absorbed `a = absorbed[v]` appends the live triangles of
+    /// `a`. Per-vertex work on contiguous rows, in parallel, independent of the split.
+    fn advance(&self, st: &State, absorbed: &[u32], next: &mut Incidence, scratch: &mut Vec<Vec<[u32; 2]>>) {
+        let n = self.cursor.len();
+        let live = |v: u32, x: u32, y: u32| x != y && x != v && y != v;
+        // Each chunk of vertices writes its new rows into its own buffer and the row lengths into
+        // `off`; the buffers are then copied to their places.
+        scratch.resize_with(n.div_ceil(ADVANCE_CHUNK), Vec::new);
+        next.off[1..].par_chunks_mut(ADVANCE_CHUNK).zip(scratch.par_iter_mut()).enumerate().for_each(
+            |(ci, (cnt, buf))| {
+                buf.clear();
+                let lo = ci * ADVANCE_CHUNK;
+                for (j, c) in cnt.iter_mut().enumerate() {
+                    let v = (lo + j) as u32;
+                    let before = buf.len();
+                    if st.remap(v) == v {
+                        let a = absorbed[v as usize];
+                        let rows = [self.of(v), if a != u32::MAX { self.of(a) } else { &[] }];
+                        for row in rows {
+                            for &[x, y] in row {
+                                let (x, y) = (st.remap(x), st.remap(y));
+                                if live(v, x, y) {
+                                    buf.push([x, y]);
+                                }
+                            }
+                        }
+                    }
+                    *c = (buf.len() - before) as u32;
+                }
+            },
+        );
+        next.off[0] = 0;
+        for i in 0..n {
+            next.off[i + 1] += next.off[i];
+        }
+        let total = next.off[n] as usize;
+        next.fan.resize(total, [0, 0]);
+        next.own.resize(total, 0);
+        let off = &next.off;
+        let mut fan_rest = next.fan.as_mut_slice();
+        let mut own_rest = next.own.as_mut_slice();
+        let mut chunks = Vec::with_capacity(scratch.len());
+        for (ci, buf) in scratch.iter().enumerate() {
+            let (f, fr) = fan_rest.split_at_mut(buf.len());
+            let (o, or) = own_rest.split_at_mut(buf.len());
+            chunks.push((ci * ADVANCE_CHUNK, f, o, buf));
+            fan_rest = fr;
+            own_rest = or;
+        }
+        chunks.into_par_iter().for_each(|(lo, f, o, buf)| {
+            f.copy_from_slice(buf);
+            let hi = (lo + ADVANCE_CHUNK).min(n);
+            let base = off[lo];
+            for v in lo..hi {
+                o[(off[v] - base) as usize..(off[v + 1] - base) as usize].fill(v as u32);
+            }
+        });
+    }
+
+    /// The triangles, each once (from the fan of its smallest corner, orientation kept).
+    fn triangles(&self) -> Vec<[u32; 3]> {
+        let n = self.cursor.len();
+        let counts: Vec<usize> = (0..n as u32)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|v| self.of(v).iter().filter(|q| v < q[0] && v < q[1]).count())
+            .collect();
+        let mut tris = Vec::with_capacity(counts.iter().sum());
+        for v in 0..n as u32 {
+            if counts[v as usize] > 0 {
+                tris.extend(self.of(v).iter().filter(|q| v < q[0] && v < q[1]).map(|q| [v, q[0], q[1]]));
+            }
+        }
+        tris
+    }
+
     #[inline]
     fn of(&self, v: u32) -> &[[u32; 2]] {
         &self.fan[self.off[v as usize] as usize..self.off[v as usize + 1] as usize]
@@ -567,15 +649,13 @@ struct GreedyOut {
     deferred: Vec<u64>,
 }
 
-/// Greedy collapses over `keys` (in order). `blocked`: keys carry 16 cost bits after a block id;
+/// Greedy collapses over `keys` (in order; a key is the cost's `f32` bits above the fan slot).
 /// `region`: only collapses entirely inside that region (by vertex index range) are made, the others are
 /// deferred; `need`: stop once this many triangles are removed.
-#[allow(clippy::too_many_arguments)]
 fn greedy(
     st: &State,
     inc: &Incidence,
     keys: &[u64],
-    blocked: bool,
     region: Region<'_>,
     need: usize,
     cos_min: f64,
@@ -585,7 +665,7 @@ fn greedy(
         if out.removed >= need {
             break;
         }
-        let cbits = if blocked { (((key >> 32) & 0xffff) as u32) << 16 } else { (key >> 32) as u32 };
+        let cbits = (key >> 32) as u32;
         let slot = (key & 0xffff_ffff) as usize;
         let (a, b) = (inc.own[slot], inc.fan[slot][0]);
         if st.locked_in_pass(a) || st.locked_in_pass(b) {
@@ -606,27 +686,41 @@ fn greedy(
     out
 }
 
-/// Sorts keys by their upper 32 bits, stably (LSD radix sort, two 16-bit digits). The keys are
-/// generated with their lower 32 bits (the fan slot) increasing, so this equals a full sort of
-/// the `u64` keys, in linear time.
-fn sort_by_high_bits(keys: &mut Vec<u64>, tmp: &mut Vec<u64>) {
-    let mut count = vec![0u32; (1 << 16) + 1];
-    for shift in [32u32, 48] {
-        count.iter_mut().for_each(|c| *c = 0);
-        for &k in keys.iter() {
-            count[((k >> shift) & 0xffff) as usize + 1] += 1;
+/// Phase timer printed to stderr when `JAWCAD_DECIMATE_TIMING` is set (for profiling only).
+struct Phases {
+    on: bool,
+    last: std::time::Instant,
+    acc: [f64; PHASE_NAMES.len()],
+}
+
+const PHASE_NAMES: [&str; 10] =
+    ["setup", "classify+quadrics", "rebuild", "threshold", "rank", "sort", "regions", "seams", "apply", "output"];
+
+impl Phases {
+    fn new() -> Self {
+        Phases {
+            on: std::env::var_os("JAWCAD_DECIMATE_TIMING").is_some(),
+            last: std::time::Instant::now(),
+            acc: [0.0; PHASE_NAMES.len()],
         }
-        for i in 0..1 << 16 {
-            count[i + 1] += count[i];
+    }
+
+    /// Charges the time since the previous mark to phase `k`.
+    #[inline]
+    fn mark(&mut self, k: usize) {
+        if self.on {
+            let now = std::time::Instant::now();
+            self.acc[k] += (now - self.last).as_secs_f64();
+            self.last = now;
         }
-        tmp.clear();
-        tmp.resize(keys.len(), 0);
-        for &k in keys.iter() {
-            let c = &mut count[((k >> shift) & 0xffff) as usize];
-            tmp[*c as usize] = k;
-            *c += 1;
+    }
+
+    fn print(&self) {
+        if self.on {
+            let parts: Vec<String> =
+                PHASE_NAMES.iter().zip(&self.acc).map(|(n, t)| format!("{n} {t:.3}")).collect();
+            eprintln!("decimate phases (s): {}, total {:.3}", parts.join(", "), self.acc.iter().sum::<f64>());
         }
-        std::mem::swap(keys, tmp);
     }
 }
 
@@ -672,6 +766,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         )));
     }
 
+    let mut ph = Phases::new();
     let n = mesh.n_vertices();
     let center = mesh.bounding_box().map(|b| b.center()).unwrap_or_else(Point3::origin);
     let pos0: Vec<[f64; 3]> = mesh
@@ -751,7 +846,9 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     };
     drop(new_of_old);
     let mut inc = Incidence::new(n);
+    ph.mark(0);
     inc.rebuild(&tris);
+    ph.mark(2);
 
     // Classify vertices (parallel, order-independent).
     let cls: Vec<(u8, u32)> =
@@ -863,23 +960,26 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         max_collapse_error_mm: 0.0,
     };
 
-    let mut full_rank = false;
+    ph.mark(1);
+    let mut cut_mult = RANK_CUT;
     let mut order: Vec<u64> = Vec::new();
-    let mut sort_tmp: Vec<u64> = Vec::new();
-    let mut spare: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
+    let mut ranked: Vec<Vec<u64>> = vec![Vec::new(); N_REGIONS];
+    // First vertex of every spatial block (vertices are numbered by block).
+    let block_start: Vec<u32> =
+        (0..=n_blocks).map(|b| vblock.partition_point(|&x| (x as usize) < b) as u32).collect();
+    let mut spare = Incidence::new(n);
+    let mut absorbed = vec![u32::MAX; n];
+    let mut scratch: Vec<Vec<[u32; 2]>> = Vec::new();
     let policy = opts.boundary;
-    let mut first = true;
-    while tris.len() > target && report.passes < 1000 {
-        if !first {
-            inc.rebuild(&tris);
-        }
-        first = false;
+    // Live triangles (index-degenerate input triangles count until the first pass drops them).
+    let mut n_tris = tris.len();
+    let mut changed = false;
+    while n_tris > target && report.passes < 1000 {
         report.passes += 1;
         // 1. Candidate edges: fan slot `s` of vertex `a = inc.own[s]` is the edge from `a` to the
         // slot's `next` corner; every undirected edge is taken once (from its smaller end, or for a
-        // boundary edge from the end whose fan has it). The cost threshold is 1.5× the cost at the
-        // goal rank, estimated on a sample of vertices.
-        let need = tris.len() - target;
+        // boundary edge from the end whose fan has it), if its cost is within `max_error_mm`.
+        let need = n_tris - target;
         let edge_goal = need.div_ceil(2);
         let edge_ok = {
             let st_r = &st;
@@ -895,91 +995,79 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 a < x
             }
         };
-        let limit_bits = cost_bits(err_limit2);
-        let thr_bits = if full_rank {
-            limit_bits
-        } else {
-            let stride = (n / 4096).max(1);
-            let (st_r, inc_r) = (&st, &inc);
-            let mut sample: Vec<u32> = (0..n as u32)
-                .into_par_iter()
-                .step_by(stride)
-                .flat_map_iter(|a| {
-                    let fan = inc_r.of(a);
-                    fan.iter()
-                        .filter(move |q| edge_ok(a, fan, q[0]))
-                        .map(move |q| cost_bits(st_r.plan(a, q[0]).1))
-                })
-                .collect();
-            sample.sort_unstable();
-            let est_edges = sample.len() as f64 * stride as f64;
-            if sample.is_empty() || edge_goal as f64 >= est_edges {
-                limit_bits
-            } else {
-                let r = (edge_goal as f64 / est_edges * sample.len() as f64) as usize;
-                let thr = PASS_COST_FACTOR * f32::from_bits(sample[r.min(sample.len() - 1)]) as f64;
-                cost_bits(thr).min(limit_bits)
-            }
-        };
-        // 2. Rank in parallel, keeping the edges under the threshold.
-        order.clear();
+        let thr_bits = cost_bits(err_limit2);
+        ph.mark(3);
+        // 2. Rank every region in parallel, keeping the edges under the threshold; within a region,
+        // candidates are visited block by block, each block in cost order: far-apart edges do not
+        // interact, so this differs from the global order only at block seams, and it keeps the
+        // memory the collapses touch in cache.
         {
-            let (st_r, inc_r) = (&st, &inc);
-            order.par_extend((0..n as u32).into_par_iter().with_min_len(1024).flat_map_iter(|a| {
-                let fan = inc_r.of(a);
-                let base = inc_r.off[a as usize] as u64;
-                let live = !fan.is_empty() && st_r.flags(a) & LOCKED == 0;
-                let qa = if live { st_r.quad[a as usize] } else { Quadric::default() };
-                let fan = if live { fan } else { &fan[..0] };
-                fan.iter().enumerate().filter_map(move |(i, q)| {
-                    if !edge_ok(a, fan, q[0]) {
-                        return None;
+            let (st_r, inc_r, bs) = (&st, &inc, &block_start);
+            ranked.par_iter_mut().enumerate().for_each(|(r, out)| {
+                out.clear();
+                let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
+                for bl in r * per_region..(r + 1) * per_region {
+                    let start = out.len();
+                    for a in bs[bl]..bs[bl + 1] {
+                        let fan = inc_r.of(a);
+                        if fan.is_empty() || st_r.flags(a) & LOCKED != 0 {
+                            continue;
+                        }
+                        let base = inc_r.off[a as usize] as u64;
+                        let qa = st_r.quad[a as usize];
+                        for (i, q) in fan.iter().enumerate() {
+                            if !edge_ok(a, fan, q[0]) {
+                                continue;
+                            }
+                            let c = cost_bits(st_r.plan_with(&qa, a, q[0]).1);
+                            if c <= thr_bits {
+                                out.push(((c & KEY_COST_MASK) as u64) << 32 | (base + i as u64));
+                            }
+                        }
                     }
-                    let c = cost_bits(st_r.plan_with(&qa, a, q[0]).1);
-                    (c <= thr_bits).then_some((c as u64) << 32 | (base + i as u64))
-                })
-            }));
-        }
-        if order.is_empty() {
-            if full_rank {
-                break;
-            }
-            full_rank = true;
-            continue;
-        }
-        // 3. Order. With many candidates, visit them block by block (cost order, to 1/128
-        // relative, within each block): far-apart edges do not interact, so this differs from the
-        // global order only at block seams, and it keeps the memory the collapses touch in cache.
-        // Small passes use the exact global order.
-        let blocked = order.len() >= MIN_PARALLEL_CANDIDATES;
-        if blocked {
-            let (inc_r, vb) = (&inc, &vblock);
-            order.par_iter_mut().with_min_len(4096).for_each(|k| {
-                let a = inc_r.own[(*k & 0xffff_ffff) as usize];
-                let c16 = (*k >> 48) & 0xffff;
-                *k = (vb[a as usize] as u64) << 48 | c16 << 32 | (*k & 0xffff_ffff);
+                    out[start..].sort_unstable();
+                }
             });
         }
-        sort_by_high_bits(&mut order, &mut sort_tmp);
-        // 4. Greedy collapses: regions in parallel, then the seams between them serially.
+        let mut n_cand: usize = ranked.iter().map(|r| r.len()).sum();
+        // A pass with far more candidates than it can use keeps only the cheapest (an exact rank
+        // cut), so that a pass limited by its budget does not spend it on the expensive edges of
+        // the first blocks it visits.
+        let keep = cut_mult.saturating_mul(edge_goal);
+        let cut_applied = n_cand > keep;
+        if cut_applied {
+            let mut costs: Vec<u32> =
+                ranked.par_iter().flat_map_iter(|r| r.iter().map(|k| (k >> 32) as u32)).collect();
+            let cut = *costs.select_nth_unstable(keep).1;
+            ranked.par_iter_mut().for_each(|r| r.retain(|k| ((k >> 32) as u32) <= cut));
+            n_cand = ranked.iter().map(|r| r.len()).sum();
+        }
+        if n_cand == 0 {
+            break;
+        }
+        ph.mark(4);
+        // 3. Small passes use the exact global order, serially.
+        let blocked = n_cand >= MIN_PARALLEL_CANDIDATES;
+        if !blocked {
+            order.clear();
+            for r in &ranked {
+                order.extend_from_slice(r);
+            }
+            order.sort_unstable();
+        }
+        ph.mark(5);
+        // 4. Greedy collapses: regions in parallel, then the seams between them.
         let runs: Vec<GreedyOut> = if blocked {
-            let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
-            let n_regions = N_REGIONS;
-            let bounds: Vec<usize> = (0..=n_regions)
-                .map(|r| order.partition_point(|&k| ((k >> 48) as usize) < r * per_region))
-                .collect();
-            let (st_r, inc_r, order_r, rs) = (&st, &inc, &order, &region_start);
+            let (st_r, inc_r, rk, rs) = (&st, &inc, &ranked, &region_start);
             // Each region may remove its share of the triangles still to go, in proportion to its
             // candidates; the seams get the rest. So a pass never overshoots the target.
-            let total = order.len() as u128;
-            let budget = |r: usize| ((need as u128 * (bounds[r + 1] - bounds[r]) as u128) / total) as usize;
-            let mut runs: Vec<GreedyOut> = (0..n_regions)
+            let total = n_cand as u128;
+            let budget = |r: usize| ((need as u128 * rk[r].len() as u128) / total) as usize;
+            let mut runs: Vec<GreedyOut> = (0..N_REGIONS)
                 .into_par_iter()
-                .map(|r| {
-                    let keys = &order_r[bounds[r]..bounds[r + 1]];
-                    greedy(st_r, inc_r, keys, true, Region::Range(rs[r], rs[r + 1]), budget(r), cos_min)
-                })
+                .map(|r| greedy(st_r, inc_r, &rk[r], Region::Range(rs[r], rs[r + 1]), budget(r), cos_min))
                 .collect();
+            ph.mark(6);
             let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
             let mut seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
             seams.par_sort_unstable();
@@ -1008,18 +1096,19 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 .into_par_iter()
                 .map(|r| {
                     let keys = &bk[sbounds[r]..sbounds[r + 1]];
-                    greedy(st_r, inc_r, keys, false, Region::Shifted(r as u8, sc), sbudget(r), cos_min)
+                    greedy(st_r, inc_r, keys, Region::Shifted(r as u8, sc), sbudget(r), cos_min)
                 })
                 .collect();
             let left2 = left - sruns.iter().map(|r| r.removed).sum::<usize>().min(left);
             let mut rest: Vec<u64> = sruns.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
             rest.par_sort_unstable();
             runs.append(&mut sruns);
-            runs.push(greedy(&st, &inc, &rest, false, Region::All, left2, cos_min));
+            runs.push(greedy(&st, &inc, &rest, Region::All, left2, cos_min));
             runs
         } else {
-            vec![greedy(&st, &inc, &order, false, Region::All, need, cos_min)]
+            vec![greedy(&st, &inc, &order, Region::All, need, cos_min)]
         };
+        ph.mark(7);
         let mut pass_collapses = 0usize;
         for r in &runs {
             pass_collapses += r.merges.len();
@@ -1033,32 +1122,54 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         }
         report.collapses += pass_collapses;
         if pass_collapses == 0 {
-            if full_rank {
+            if !cut_applied {
                 break;
             }
-            full_rank = true;
+            cut_mult = cut_mult.saturating_mul(4);
             continue;
         }
-        // A pass that removed little means the sampled threshold starves it: rank every edge next.
+        // A pass that removed little means the cheapest edges cannot collapse (flips, topology):
+        // widen the rank cut while passes starve, restore it after.
         let removed_now: usize = runs.iter().map(|r| r.removed).sum();
-        full_rank = removed_now * 8 < need;
-        // 5. Apply the pass: remap corners, drop the collapsed triangles.
-        let st_r = &st;
-        spare.clear();
-        spare.par_extend(tris.par_iter().with_min_len(8192).filter_map(|t| {
-            let m = [st_r.remap(t[0]), st_r.remap(t[1]), st_r.remap(t[2])];
-            (m[0] != m[1] && m[1] != m[2] && m[0] != m[2]).then_some(m)
-        }));
-        std::mem::swap(&mut tris, &mut spare);
+        let starved = removed_now * 8 < need;
+        cut_mult = if starved { cut_mult.saturating_mul(4) } else { RANK_CUT };
+        // 5. Apply the pass: update the incidence (remapped corners, collapsed triangles gone).
+        for r in &runs {
+            for &(a, b) in &r.merges {
+                absorbed[b as usize] = a;
+            }
+        }
+        inc.advance(&st, &absorbed, &mut spare, &mut scratch);
+        std::mem::swap(&mut inc, &mut spare);
+        n_tris = inc.fan.len() / 3;
+        changed = true;
+        if ph.on {
+            eprintln!(
+                "pass {}: {} candidates (cut x{}), {} collapses, {} triangles left",
+                report.passes,
+                n_cand,
+                cut_mult,
+                pass_collapses,
+                n_tris
+            );
+        }
         for r in &runs {
             for &(a, b) in &r.merges {
                 st.remap[a as usize].store(a, Relaxed);
-                st.vs[a as usize].fetch_and(!PLOCK, Relaxed);
-                st.vs[b as usize].fetch_and(!PLOCK, Relaxed);
+                absorbed[b as usize] = u32::MAX;
+                for v in [a, b] {
+                    let w = st.vs[v as usize].get_mut();
+                    *w &= !PLOCK;
+                }
             }
         }
+        ph.mark(8);
     }
 
+    if changed {
+        tris = inc.triangles();
+    }
+    ph.mark(8);
     // Compact vertices in index order and return to the input frame.
     let mut used = vec![u32::MAX; n];
     for t in &tris {
@@ -1087,6 +1198,8 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     report.triangles_out = tris.len();
     report.vertices_out = out_pos.len();
     report.target_reached = tris.len() <= target;
+    ph.mark(9);
+    ph.print();
     Ok((TriMesh::from_parts_trusted(out_pos, tris), report))
 }
 
@@ -1198,12 +1311,16 @@ fn try_collapse(
     // Geometry: no remaining triangle may flip, turn too far or degenerate.
     let (p, _) = st.plan(a, b);
     let (pa, pb) = (st.pos(a), st.pos(b));
-    let mut nsum = [0.0; 3];
-    for r in &ring[..nr] {
-        let pv = if r.2 == 0 { pa } else { pb };
-        let n0 = cross(sub(st.pos(r.0), pv), sub(st.pos(r.1), pv));
-        nsum = [nsum[0] + n0[0], nsum[1] + n0[1], nsum[2] + n0[2]];
-    }
+    // The summed normal of the fans (computed only when a degenerate old triangle needs it).
+    let fans_normal = || {
+        let mut nsum = [0.0; 3];
+        for r in &ring[..nr] {
+            let pv = if r.2 == 0 { pa } else { pb };
+            let n0 = cross(sub(st.pos(r.0), pv), sub(st.pos(r.1), pv));
+            nsum = [nsum[0] + n0[0], nsum[1] + n0[1], nsum[2] + n0[2]];
+        }
+        nsum
+    };
     for r in &ring[..nr] {
         let pv = if r.2 == 0 { pa } else { pb };
         let (px, py) = (st.pos(r.0), st.pos(r.1));
@@ -1221,7 +1338,7 @@ fn try_collapse(
         let l0 = dot(n0, n0).sqrt();
         let lmax0 = dot(ex, ex).max(dot(ey, ey)).max(dot(e3, e3));
         // A degenerate old triangle has no normal of its own: compare with the fans' normal.
-        let reference = if tol::is_degenerate_area(l0, lmax0) { nsum } else { n0 };
+        let reference = if tol::is_degenerate_area(l0, lmax0) { fans_normal() } else { n0 };
         let lr = dot(reference, reference).sqrt();
         // Written so that NaN counts as a turn too far.
         let turns_ok = dot(n1, reference) > cos_min * l1 * lr;
@@ -1243,10 +1360,13 @@ fn try_collapse(
     st.vs[b as usize].store(wb, Relaxed);
     for &c in &opp[..nopp] {
         if st.flags(c) & LOCKED == 0 {
-            st.vs[c as usize].fetch_sub(1 << 16, Relaxed);
+            // Plain load and store, not a locked read-modify-write: only this run touches `c`.
+            let w = st.vs[c as usize].load(Relaxed);
+            st.vs[c as usize].store(w - (1 << 16), Relaxed);
         }
     }
     st.remap[a as usize].store(b, Relaxed);
-    st.vs[a as usize].fetch_or(PLOCK, Relaxed);
+    let w = st.vs[a as usize].load(Relaxed);
+    st.vs[a as usize].store(w | PLOCK, Relaxed);
     Ok(nopp)
 }

@@ -21,6 +21,7 @@
 mod error;
 mod trimesh;
 
+pub mod boolean;
 pub mod bvh;
 pub mod check;
 pub mod components;

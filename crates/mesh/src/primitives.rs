@@ -106,6 +106,60 @@ pub fn grid(n: u32, h: f64) -> TriMesh {
     TriMesh::from_parts_trusted(p, f)
 }
 
+/// The axis-aligned box `[min, max]` (mm): 8 vertices, 12 triangles, closed and outward.
+pub fn cuboid(min: Point3, max: Point3) -> TriMesh {
+    let p = |i: u32| {
+        Point3::new(
+            if i & 1 != 0 { max.x } else { min.x },
+            if i & 2 != 0 { max.y } else { min.y },
+            if i & 4 != 0 { max.z } else { min.z },
+        )
+    };
+    let f = vec![
+        [0, 2, 3],
+        [0, 3, 1], // z = min
+        [4, 5, 7],
+        [4, 7, 6], // z = max
+        [0, 1, 5],
+        [0, 5, 4], // y = min
+        [2, 6, 7],
+        [2, 7, 3], // y = max
+        [0, 4, 6],
+        [0, 6, 2], // x = min
+        [1, 3, 7],
+        [1, 7, 5], // x = max
+    ];
+    TriMesh::from_parts_trusted((0..8).map(p).collect(), f)
+}
+
+/// A closed prism approximating the cylinder of `radius` about the z axis through `base` (mm), from
+/// `base.z` to `base.z + height`, with `segments ≥ 3` vertices on each rim (the first at angle 0,
+/// +x) and a centre vertex on each cap. Its volume is that of the regular `segments`-gon prism:
+/// `½ n r² sin(2π/n) · height`.
+pub fn cylinder(base: Point3, radius: f64, height: f64, segments: u32) -> TriMesh {
+    let n = segments.max(3);
+    let mut p = Vec::with_capacity(2 * n as usize + 2);
+    for ring in 0..2 {
+        let z = base.z + ring as f64 * height;
+        for i in 0..n {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            p.push(Point3::new(base.x + radius * a.cos(), base.y + radius * a.sin(), z));
+        }
+    }
+    let (cb, ct) = (2 * n, 2 * n + 1);
+    p.push(base);
+    p.push(Point3::new(base.x, base.y, base.z + height));
+    let mut f = Vec::with_capacity(4 * n as usize);
+    for i in 0..n {
+        let j = (i + 1) % n;
+        f.push([i, j, n + j]);
+        f.push([i, n + j, n + i]);
+        f.push([cb, j, i]);
+        f.push([ct, n + i, n + j]);
+    }
+    TriMesh::from_parts_trusted(p, f)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

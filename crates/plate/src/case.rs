@@ -96,17 +96,9 @@ pub enum Placement {
     Centered,
 }
 
-/// The parameter against which each coordinate of the picks is smoothed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Default)]
-pub enum Parametrisation {
-    /// `ns = 1, 2, ..., n`, the pick index (the paper).
-    #[default]
-    #[serde(rename = "index")]
-    Index,
-    /// Cumulative chord length between the picks (mm).
-    #[serde(rename = "chord")]
-    ChordLength,
-}
+/// The parameter against which each coordinate of the picks is smoothed (the spline crate's own type:
+/// `index`, the paper's ns = 1..n, or `chord`).
+pub use jawcad_spline::Parametrisation;
 
 /// The plate file's format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Default)]
@@ -159,17 +151,6 @@ impl Placement {
         match s {
             "seated" => Some(Placement::Seated),
             "centered" => Some(Placement::Centered),
-            _ => None,
-        }
-    }
-}
-
-impl Parametrisation {
-    /// Parses `index` or `chord`.
-    pub fn from_name(s: &str) -> Option<Parametrisation> {
-        match s {
-            "index" => Some(Parametrisation::Index),
-            "chord" => Some(Parametrisation::ChordLength),
             _ => None,
         }
     }

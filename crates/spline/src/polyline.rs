@@ -19,11 +19,24 @@ pub enum Parametrisation {
     /// `ns = 1, 2, …, n`, as the plate paper does. The smoothing then treats every pick as equally
     /// far from its neighbours, whatever their distance.
     #[default]
+    #[serde(rename = "index")]
     Index,
     /// Cumulative chord length (mm) from the first point: better for unevenly spaced picks, since the
     /// curve's speed no longer jumps where picks are dense. Consecutive duplicate points are an error
     /// (the sites would not be strictly increasing).
+    #[serde(rename = "chord")]
     ChordLength,
+}
+
+impl Parametrisation {
+    /// Parses the names used in case files and reports: `index` or `chord`.
+    pub fn from_name(s: &str) -> Option<Parametrisation> {
+        match s {
+            "index" => Some(Parametrisation::Index),
+            "chord" => Some(Parametrisation::ChordLength),
+            _ => None,
+        }
+    }
 }
 
 /// Options of [`interpolate_polyline_with`].
