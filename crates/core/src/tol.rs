@@ -78,3 +78,16 @@ pub const BOOLEAN_SEAM_COS_MIN: f64 = 1e-3;
 /// bar for printable output (the plate paper's STL had a 7·10⁻⁹ mm edge). Generators refuse
 /// parameters that would go under it instead of writing slivers.
 pub const MIN_OUTPUT_EDGE_MM: f64 = 1e-3;
+
+/// Relative margin of the boolean's floating-point pre-filter of `orient3d`: a sign computed as
+/// `n · (q − p0)` is trusted only where its magnitude exceeds this times `|e1|₁ |e2|₁ |q − p0|₁`.
+/// Shewchuk's forward error bound for that expression is about 8 ε ≈ 1.8e-15 times the same
+/// product, so 1e-12 leaves a factor of ~500: the filter never decides against the exact predicate,
+/// and everything closer falls through to it.
+pub const BOOLEAN_FILTER_REL: f64 = 1e-12;
+
+/// Cosine of the largest normal rotation (about 8°) the boolean's seam clean-up accepts for a
+/// triangle it flips or whose corner it moves. The clean-up only removes slivers within one nearly
+/// flat sheet (its moves are also bounded by `max_move_mm`); a larger rotation means the operation
+/// reaches across a crease (the seam itself, a cutter's rim) and could fold the surface.
+pub const BOOLEAN_FLAT_COS: f64 = 0.99;
