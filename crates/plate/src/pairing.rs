@@ -34,29 +34,43 @@ pub fn pair_by_least_distance(c1: &[Point3], c2: &[Point3]) -> Vec<Point3> {
                     (lo, hi)
                 })
                 .collect();
-            c1.par_iter().map(|p| closest_on_polyline(p, c2, &boxes)).collect()
+            // Seed each search with the segment at the same relative position along C2 (usually
+            // near the answer), so that the box bound rejects most other segments at once.
+            let (n1, ns) = (c1.len(), boxes.len());
+            c1.par_iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let seed = if n1 > 1 { (i * (ns - 1) + (n1 - 1) / 2) / (n1 - 1) } else { 0 };
+                    closest_on_polyline(p, c2, &boxes, seed)
+                })
+                .collect()
         }
     }
 }
 
-fn closest_on_polyline(p: &Point3, c2: &[Point3], boxes: &[([f64; 3], [f64; 3])]) -> Point3 {
+fn closest_on_polyline(p: &Point3, c2: &[Point3], boxes: &[([f64; 3], [f64; 3])], seed: usize) -> Point3 {
     let pc = [p.x, p.y, p.z];
-    let mut best_d2 = f64::INFINITY;
-    let mut best = c2[0];
+    let seg = |s: usize| {
+        let (q, _) = closest_point_segment(p, &c2[s], &c2[s + 1]);
+        (q, (p - q).norm_squared())
+    };
+    let (mut best, mut best_d2) = seg(seed);
+    let mut best_s = seed;
     for (s, (lo, hi)) in boxes.iter().enumerate() {
         let mut lb = 0.0;
         for k in 0..3 {
             let d = (lo[k] - pc[k]).max(pc[k] - hi[k]).max(0.0);
             lb += d * d;
         }
-        if lb >= best_d2 {
+        // Strict: a segment at exactly the best distance is still examined for the lowest-index tie.
+        if lb > best_d2 || s == seed {
             continue;
         }
-        let (q, _) = closest_point_segment(p, &c2[s], &c2[s + 1]);
-        let d2 = (p - q).norm_squared();
-        if d2 < best_d2 {
+        let (q, d2) = seg(s);
+        if d2 < best_d2 || (d2 == best_d2 && s < best_s) {
             best_d2 = d2;
             best = q;
+            best_s = s;
         }
     }
     best

@@ -19,6 +19,7 @@
 use jawcad_core::{tol, Aabb, Point3, Vector3};
 use jawcad_mesh::bvh::Bvh;
 use jawcad_mesh::TriMesh;
+use rayon::prelude::*;
 
 /// Picks snapped onto a surface; entry `i` of every vector answers input point `i`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -48,28 +49,32 @@ impl Snapped {
 /// gives; [`Snapped::first_unsnapped`] finds it.
 pub fn snap_to_surface(mesh: &TriMesh, bvh: &Bvh, points: &[Point3]) -> Snapped {
     let hits = bvh.closest_points(points);
-    let n = points.len();
+    // Each answer depends only on its own hit: parallel, collected in input order (deterministic).
+    let per: Vec<(Point3, Vector3, f64, u32)> = points
+        .par_iter()
+        .zip(hits.par_iter())
+        .map(|(p, hit)| match hit {
+            Some(h) if (h.triangle as usize) < mesh.n_triangles() => (
+                h.point,
+                interpolated_normal(mesh, bvh, h.triangle as usize, &h.barycentric),
+                h.distance(),
+                h.triangle,
+            ),
+            _ => (*p, Vector3::zeros(), f64::INFINITY, u32::MAX),
+        })
+        .collect();
+    let n = per.len();
     let mut out = Snapped {
         points: Vec::with_capacity(n),
         normals: Vec::with_capacity(n),
         distances_mm: Vec::with_capacity(n),
         triangles: Vec::with_capacity(n),
     };
-    for (p, hit) in points.iter().zip(&hits) {
-        match hit {
-            Some(h) if (h.triangle as usize) < mesh.n_triangles() => {
-                out.points.push(h.point);
-                out.normals.push(interpolated_normal(mesh, bvh, h.triangle as usize, &h.barycentric));
-                out.distances_mm.push(h.distance());
-                out.triangles.push(h.triangle);
-            }
-            _ => {
-                out.points.push(*p);
-                out.normals.push(Vector3::zeros());
-                out.distances_mm.push(f64::INFINITY);
-                out.triangles.push(u32::MAX);
-            }
-        }
+    for (p, nrm, d, t) in per {
+        out.points.push(p);
+        out.normals.push(nrm);
+        out.distances_mm.push(d);
+        out.triangles.push(t);
     }
     out
 }
