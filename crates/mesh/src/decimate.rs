@@ -8,22 +8,27 @@
 //! mean squared distance (mm²) to the original face planes, as in meshoptimizer.
 //!
 //! Scheduling follows meshoptimizer's `simplify` (A. Kapoulkine): instead of one global heap,
-//! the work proceeds in passes. Each pass ranks every edge in parallel, keeps those cheaper than
-//! 1.5× the cost at the goal rank (estimated from a sample), and greedily collapses them in cost
-//! order, skipping an edge when either endpoint already took part in a collapse during the pass (so
+//! the work proceeds in passes. Each pass ranks every edge in parallel, keeps the cheapest
+//! (an exact rank cut at 3× the pass's goal number of collapses, widened 4× while passes starve
+//! because the cheapest edges cannot collapse), and greedily collapses them in cost order,
+//! skipping an edge when either endpoint already took part in a collapse during the pass (so
 //! every ranking used is exact), until the pass has removed its share of triangles. All topology
-//! and flip checks use the current state.
+//! and flip checks use the current state. Between passes the vertex → triangle incidence is
+//! updated in place of a rebuild (each surviving vertex keeps its live triangles and appends those
+//! of the vertex it absorbed).
 //!
 //! For speed the vertices are renumbered along a 32³ grid of spatial blocks (4³ regions of 8³
-//! blocks), so every block's data is contiguous. Large passes visit candidates block by block (cost
-//! order within a block, to 1/128 relative), the 64 regions in parallel: a collapse is made in the
-//! parallel phase only when every vertex it reads or writes lies in its region, and each region
-//! removes at most its share of the pass's triangles; collapses touching two regions are then
-//! made in the 5³ cells of the grid shifted by half a region (in parallel, each cell in cost order
-//! and under the same rule), and the few left touching two shifted cells serially in global cost
-//! order. A pass that removes under 1/8 of what it had to do makes the next pass rank every edge
-//! (no sampled threshold). So the output does not depend on the number of threads
-//! (checked by a test), and the target count is met exactly when it is reachable.
+//! blocks), so every block's data is contiguous. Large passes rank and visit candidates block by
+//! block (cost order within a block, to 1/128 relative), the 64 regions in parallel: a collapse is
+//! made in the parallel phase only when every vertex it reads or writes lies in its region, and
+//! each region removes at most its share of the pass's triangles; collapses touching two regions
+//! are then made in the 5³ cells of the grid shifted by half a region (in parallel, each cell in
+//! cost order and under the same rule), and the few left touching two shifted cells serially in
+//! global cost order. So the output does not depend on the number of threads (checked by a
+//! test), and the target count is met exactly when it is reachable.
+//!
+//! Profiling: with the environment variable `JAWCAD_DECIMATE_TIMING` set, the time of each phase
+//! and every pass's figures are printed to stderr.
 //!
 //! Guarantees, for every collapse: the link condition holds (Dey et al. 1999; the common
 //! neighbours of the two endpoints are exactly the vertices opposite the edge), no opposite vertex
@@ -371,9 +376,9 @@ impl Incidence {
 
     /// Writes into `next` the incidence after a pass, from this one and the pass's collapses:
     /// every surviving vertex keeps its live triangles (corners remapped; a triangle with two equal
-    /// corners is gone), and a vertex that absorbed `a = absorbed[v]` appends the live triangles of
+    /// corners is gone), and a vertex that absorbed `a = st.absorbed[v]` appends the live triangles of
     /// `a`. Per-vertex work on contiguous rows, in parallel, independent of the split.
-    fn advance(&self, st: &State, absorbed: &[u32], next: &mut Incidence, scratch: &mut Vec<Vec<[u32; 2]>>) {
+    fn advance(&self, st: &State, next: &mut Incidence, scratch: &mut Vec<Vec<[u32; 2]>>) {
         let n = self.cursor.len();
         let live = |v: u32, x: u32, y: u32| x != y && x != v && y != v;
         // Each chunk of vertices writes its new rows into its own buffer and the row lengths into
@@ -387,7 +392,7 @@ impl Incidence {
                     let v = (lo + j) as u32;
                     let before = buf.len();
                     if st.remap(v) == v {
-                        let a = absorbed[v as usize];
+                        let a = st.absorbed[v as usize].load(Relaxed);
                         let rows = [self.of(v), if a != u32::MAX { self.of(a) } else { &[] }];
                         for row in rows {
                             for &[x, y] in row {
@@ -518,8 +523,11 @@ fn classify(v: u32, inc: &Incidence) -> (u8, u32) {
 struct State {
     /// Positions, 3 `f64` bit patterns per vertex, relative to the bounding-box centre.
     pos: Vec<AtomicU64>,
-    /// Vertex quadrics; merged between passes only (a pass never reads a vertex it changed).
-    quad: Vec<Quadric>,
+    /// Vertex quadrics, 11 `f64` bit patterns per vertex (the 10 entries, then the weight); merged
+    /// at each collapse (a pass never reads a vertex it changed).
+    quad: Vec<AtomicU64>,
+    /// Within a pass: the vertex each vertex absorbed (`u32::MAX` when none).
+    absorbed: Vec<AtomicU32>,
     /// Packed per-vertex state, one word so a collapse loads it with one cache miss: flags in
     /// bits 0–7, the pass lock in bit 8, the valence in bits 16–31.
     vs: Vec<AtomicU32>,
@@ -569,16 +577,36 @@ impl State {
         self.remap[v as usize].load(Relaxed)
     }
 
+    #[inline]
+    fn quad(&self, v: u32) -> Quadric {
+        let s = &self.quad[11 * v as usize..11 * v as usize + 11];
+        let mut q = Quadric::default();
+        for (m, x) in q.m.iter_mut().zip(s) {
+            *m = f64::from_bits(x.load(Relaxed));
+        }
+        q.w = f64::from_bits(s[10].load(Relaxed));
+        q
+    }
+
+    #[inline]
+    fn set_quad(&self, v: u32, q: &Quadric) {
+        let s = &self.quad[11 * v as usize..11 * v as usize + 11];
+        for (m, x) in q.m.iter().zip(s) {
+            x.store(m.to_bits(), Relaxed);
+        }
+        s[10].store(q.w.to_bits(), Relaxed);
+    }
+
     /// Position and cost (mean squared plane distance, mm²) of collapsing edge `a`–`b`.
     #[inline]
     fn plan(&self, a: u32, b: u32) -> ([f64; 3], f64) {
-        self.plan_with(&self.quad[a as usize], a, b)
+        self.plan_with(&self.quad(a), a, b)
     }
 
     /// [`Self::plan`] with the quadric of `a` already loaded.
     #[inline]
     fn plan_with(&self, qa: &Quadric, a: u32, b: u32) -> ([f64; 3], f64) {
-        let q = qa.sum(&self.quad[b as usize]);
+        let q = qa.sum(&self.quad(b));
         let ba = self.flags(a) & BOUNDARY != 0;
         let bb = self.flags(b) & BOUNDARY != 0;
         let p = if ba && !bb {
@@ -693,8 +721,18 @@ struct Phases {
     acc: [f64; PHASE_NAMES.len()],
 }
 
-const PHASE_NAMES: [&str; 10] =
-    ["setup", "classify+quadrics", "rebuild", "threshold", "rank", "sort", "regions", "seams", "apply", "output"];
+const PHASE_NAMES: [&str; 10] = [
+    "setup",
+    "classify+quadrics",
+    "incidence",
+    "pass start",
+    "rank+cut",
+    "order",
+    "regions",
+    "seams",
+    "apply",
+    "output",
+];
 
 impl Phases {
     fn new() -> Self {
@@ -851,11 +889,8 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     ph.mark(2);
 
     // Classify vertices (parallel, order-independent).
-    let cls: Vec<(u8, u32)> =
-        (0..n as u32).into_par_iter().with_min_len(4096).map(|v| classify(v, &inc)).collect();
-    let flags: Vec<u8> = cls.par_iter().map(|c| c.0).collect();
-    let valence: Vec<u32> = cls.par_iter().map(|c| c.1).collect();
-    drop(cls);
+    let (flags, valence): (Vec<u8>, Vec<u32>) =
+        (0..n as u32).into_par_iter().with_min_len(4096).map(|v| classify(v, &inc)).unzip();
     let nonmanifold = (0..n).filter(|&v| flags[v] & LOCKED != 0 && !inc.of(v as u32).is_empty()).count();
 
     // Vertex quadrics: the area-weighted planes of the fan, summed in fan order (deterministic).
@@ -870,7 +905,8 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                 let nrm = cross(sub(b, a), sub(c, a));
                 let l = dot(nrm, nrm).sqrt();
                 if l > 0.0 {
-                    let u = [nrm[0] / l, nrm[1] / l, nrm[2] / l];
+                    let il = 1.0 / l;
+                    let u = [nrm[0] * il, nrm[1] * il, nrm[2] * il];
                     q.add(&Quadric::plane(u, -dot(u, a), 0.5 * l));
                 }
             }
@@ -933,7 +969,15 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             .with_min_len(4096)
             .flat_map_iter(|p| p.map(|c| AtomicU64::new(c.to_bits())))
             .collect(),
-        quad,
+        quad: (0..11 * n)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| {
+                let q = &quad[i / 11];
+                AtomicU64::new(if i % 11 < 10 { q.m[i % 11] } else { q.w }.to_bits())
+            })
+            .collect(),
+        absorbed: (0..n).into_par_iter().with_min_len(4096).map(|_| AtomicU32::new(u32::MAX)).collect(),
         vs: flags
             .iter()
             .zip(&valence)
@@ -943,7 +987,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         origin: old_of_new.par_iter().with_min_len(4096).map(|&o| AtomicU32::new(o)).collect(),
     };
     drop(pos);
-    let mut st = st;
 
     let mut report = DecimateReport {
         triangles_in: t_in,
@@ -968,7 +1011,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
     let block_start: Vec<u32> =
         (0..=n_blocks).map(|b| vblock.partition_point(|&x| (x as usize) < b) as u32).collect();
     let mut spare = Incidence::new(n);
-    let mut absorbed = vec![u32::MAX; n];
     let mut scratch: Vec<Vec<[u32; 2]>> = Vec::new();
     let policy = opts.boundary;
     // Live triangles (index-degenerate input triangles count until the first pass drops them).
@@ -1014,7 +1056,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
                             continue;
                         }
                         let base = inc_r.off[a as usize] as u64;
-                        let qa = st_r.quad[a as usize];
+                        let qa = st_r.quad(a);
                         for (i, q) in fan.iter().enumerate() {
                             if !edge_ok(a, fan, q[0]) {
                                 continue;
@@ -1115,10 +1157,6 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             report.rejected_flip += r.rejected_flip;
             report.rejected_topology += r.rejected_topology;
             report.max_collapse_error_mm = report.max_collapse_error_mm.max(r.max_cost.sqrt());
-            for &(a, b) in &r.merges {
-                let qa = st.quad[a as usize];
-                st.quad[b as usize].add(&qa);
-            }
         }
         report.collapses += pass_collapses;
         if pass_collapses == 0 {
@@ -1134,35 +1172,28 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         let starved = removed_now * 8 < need;
         cut_mult = if starved { cut_mult.saturating_mul(4) } else { RANK_CUT };
         // 5. Apply the pass: update the incidence (remapped corners, collapsed triangles gone).
-        for r in &runs {
-            for &(a, b) in &r.merges {
-                absorbed[b as usize] = a;
-            }
-        }
-        inc.advance(&st, &absorbed, &mut spare, &mut scratch);
+        inc.advance(&st, &mut spare, &mut scratch);
         std::mem::swap(&mut inc, &mut spare);
         n_tris = inc.fan.len() / 3;
         changed = true;
         if ph.on {
             eprintln!(
                 "pass {}: {} candidates (cut x{}), {} collapses, {} triangles left",
-                report.passes,
-                n_cand,
-                cut_mult,
-                pass_collapses,
-                n_tris
+                report.passes, n_cand, cut_mult, pass_collapses, n_tris
             );
         }
-        for r in &runs {
+        // Every vertex takes part in at most one collapse per pass, so the runs reset disjoint
+        // vertices.
+        runs.par_iter().for_each(|r| {
             for &(a, b) in &r.merges {
                 st.remap[a as usize].store(a, Relaxed);
-                absorbed[b as usize] = u32::MAX;
+                st.absorbed[b as usize].store(u32::MAX, Relaxed);
                 for v in [a, b] {
-                    let w = st.vs[v as usize].get_mut();
-                    *w &= !PLOCK;
+                    let w = st.vs[v as usize].load(Relaxed);
+                    st.vs[v as usize].store(w & !PLOCK, Relaxed);
                 }
             }
-        }
+        });
         ph.mark(8);
     }
 
@@ -1212,8 +1243,8 @@ enum Reject {
 }
 
 /// Checks the collapse of `a` into `b` against the current state and, when valid, commits it:
-/// `b` moves to the collapse point, `a` is remapped to `b`, both are locked for the pass and the
-/// valences are updated (the quadrics are merged after the pass). Returns the number of triangles
+/// `b` moves to the collapse point, `a` is remapped to `b`, both are locked for the pass, the
+/// valences are updated and the quadric of `a` is added to that of `b`. Returns the number of triangles
 /// removed. With `region`, a collapse touching a vertex outside that region is a `Seam` reject.
 fn try_collapse(
     st: &State,
@@ -1366,6 +1397,8 @@ fn try_collapse(
         }
     }
     st.remap[a as usize].store(b, Relaxed);
+    st.absorbed[b as usize].store(a, Relaxed);
+    st.set_quad(b, &st.quad(a).sum(&st.quad(b)));
     let w = st.vs[a as usize].load(Relaxed);
     st.vs[a as usize].store(w | PLOCK, Relaxed);
     Ok(nopp)

@@ -1,0 +1,162 @@
+//! Decimation benchmark on the peers' 2.6 M-triangle marching-cubes jaw mesh (the input
+//! meshoptimizer is timed on by `tools/reference/peer_decimate_meshopt.py`), to the CT paper's
+//! 4.3 %: prints the median and minimum time of several runs and the report.
+//!
+//! ```text
+//! cargo run --release -p jawcad-mesh --example bench_decimate_jaw -- DIR [RUNS] [--hausdorff] [--check] [--threads N]
+//! ```
+//! `DIR` holds `jaw_mesh_v.f32` and `jaw_mesh_f.u32` (raw little-endian arrays, made by
+//! `PEERS_WORK=/work/peers-work python ../shared/peers/export_inputs.py jaw_mesh`). With
+//! `--hausdorff` the symmetric Hausdorff distance to the input is printed (vertices and 0.5 mm face
+//! samples in both directions, as `jawcad mesh distance --face-spacing 0.5`); with `--check` the
+//! topology of input and output (closed, manifold, oriented, genus). Set
+//! `JAWCAD_DECIMATE_TIMING=1` to print the time of each phase.
+
+use jawcad_core::Point3;
+use jawcad_mesh::check::{check, CheckOptions, SelfIntersectionMode};
+use jawcad_mesh::decimate::{decimate, DecimateOptions};
+use jawcad_mesh::distance::{mesh_distance, Directions, DistanceOptions, Sampling, SignMode};
+use jawcad_mesh::TriMesh;
+use std::time::Instant;
+
+fn read_raw(path: &str) -> Vec<u8> {
+    match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("bench_decimate_jaw: cannot read {path}: {e}");
+            std::process::exit(2);
+        }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(dir) = args.first() else {
+        eprintln!("usage: bench_decimate_jaw DIR [RUNS] [--hausdorff] [--check] [--threads N]");
+        std::process::exit(2);
+    };
+    let runs: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let hausdorff = args.iter().any(|a| a == "--hausdorff");
+    if let Some(i) = args.iter().position(|a| a == "--threads") {
+        let t: usize = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(0);
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().ok();
+    }
+    let vb = read_raw(&format!("{dir}/jaw_mesh_v.f32"));
+    let fb = read_raw(&format!("{dir}/jaw_mesh_f.u32"));
+    let pos: Vec<Point3> = vb
+        .chunks_exact(12)
+        .map(|c| {
+            let f = |k: usize| f32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]) as f64;
+            Point3::new(f(0), f(4), f(8))
+        })
+        .collect();
+    let tris: Vec<[u32; 3]> = fb
+        .chunks_exact(12)
+        .map(|c| {
+            let f = |k: usize| u32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+            [f(0), f(4), f(8)]
+        })
+        .collect();
+    let mesh = match TriMesh::new(pos, tris) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("bench_decimate_jaw: invalid input mesh: {e}");
+            std::process::exit(2);
+        }
+    };
+    let opts = DecimateOptions::to_ratio(0.043);
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let t0 = Instant::now();
+        let r = decimate(&mesh, &opts);
+        times.push(t0.elapsed().as_secs_f64());
+        last = Some(r);
+    }
+    let (out, rep) = match last {
+        Some(Ok(x)) => x,
+        Some(Err(e)) => {
+            eprintln!("bench_decimate_jaw: {e}");
+            std::process::exit(1);
+        }
+        None => unreachable!("runs >= 1"),
+    };
+    times.sort_by(f64::total_cmp);
+    println!(
+        "jawcad decimate: {} -> {} triangles (target {}), median {:.3} s, min {:.3} s over {} runs, {} threads",
+        rep.triangles_in,
+        rep.triangles_out,
+        rep.target_triangles,
+        times[times.len() / 2],
+        times[0],
+        times.len(),
+        rayon::current_num_threads()
+    );
+    println!(
+        "  passes {}, collapses {}, rejected flip {} topology {}, max collapse error {:.4} mm",
+        rep.passes, rep.collapses, rep.rejected_flip, rep.rejected_topology, rep.max_collapse_error_mm
+    );
+    // FNV-1a over the output's coordinate bits and indices: equal for any thread count.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        h ^= x;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    };
+    for p in out.positions() {
+        for c in [p.x, p.y, p.z] {
+            eat(c.to_bits());
+        }
+    }
+    for t in out.triangles() {
+        for &v in t {
+            eat(v as u64);
+        }
+    }
+    println!("  output hash {h:016x}");
+    if args.iter().any(|a| a == "--check") {
+        let copts =
+            CheckOptions { self_intersections: SelfIntersectionMode::Skip, ..CheckOptions::default() };
+        for (name, m) in [("input", &mesh), ("output", &out)] {
+            let c = check(m, &copts);
+            println!(
+                "  {name}: closed {}, edge-manifold {}, vertex-manifold {}, oriented {}, genus {:?}, components {}, degenerate {}",
+                c.closed,
+                c.edge_manifold,
+                c.vertex_manifold,
+                c.consistently_oriented,
+                c.genus,
+                c.components,
+                c.degenerate_triangles
+            );
+        }
+    }
+    if hausdorff {
+        let dopts = DistanceOptions {
+            sampling: Sampling::VerticesAndFaces { spacing_mm: 0.5 },
+            directions: Directions::Both,
+            sign: SignMode::Unsigned,
+        };
+        match mesh_distance(&mesh, &out, &dopts) {
+            Ok(d) => {
+                let r = &d.report;
+                println!(
+                    "  Hausdorff to the input: {:.4} mm (input->output max {:.4}, p99 {:.4}, mean {:.5}; output->input max {:.4})",
+                    r.hausdorff,
+                    r.a_to_b.max,
+                    r.a_to_b.p99,
+                    r.a_to_b.mean,
+                    r.b_to_a.map_or(f64::NAN, |s| s.max)
+                );
+                let worst = |v: &[f64], m: &TriMesh| {
+                    let i = (0..v.len()).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap_or(0);
+                    (v.get(i).copied().unwrap_or(0.0), m.positions().get(i).copied())
+                };
+                println!("  worst input vertex: {:?}", worst(&d.a_vertex, &mesh));
+                if let Some(b) = &d.b_vertex {
+                    println!("  worst output vertex: {:?}", worst(b, &out));
+                }
+            }
+            Err(e) => eprintln!("bench_decimate_jaw: distance: {e}"),
+        }
+    }
+}
