@@ -20,6 +20,7 @@ macro_rules! out {
 
 mod cmd_mesh;
 mod cmd_phantom;
+mod cmd_plate;
 mod cmd_render;
 mod progress;
 
@@ -48,6 +49,9 @@ enum Command {
     /// Procedural test subjects with known truth.
     #[command(subcommand)]
     Phantom(cmd_phantom::PhantomCommand),
+    /// Patient-specific plate design (the plate paper).
+    #[command(subcommand)]
+    Plate(cmd_plate::PlateCommand),
     /// Draw meshes offscreen to a PNG.
     Render(cmd_render::RenderArgs),
     /// The main job on the built-in phantom: generate a mandible, write it and print its check report.
@@ -85,6 +89,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Mesh(c) => cmd_mesh::run(c, &ctx),
         Command::Phantom(c) => cmd_phantom::run(c, &ctx),
+        Command::Plate(c) => cmd_plate::run(c, &ctx),
         Command::Render(a) => cmd_render::run(a, &ctx),
         Command::Demo(a) => cmd_phantom::demo(a, &ctx),
     }

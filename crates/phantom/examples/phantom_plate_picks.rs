@@ -42,8 +42,8 @@ fn main() {
         format!("[\n    {},\n]", v.join(",\n    "))
     };
     eprintln!("menton to gonion: {:.1} mm", (go - me).norm());
-    let ts: Vec<f64> = (0..8).map(|i| 0.06 + 0.88 * i as f64 / 7.0).collect();
-    let holes: Vec<f64> = (0..8).map(|i| 0.19 + 0.62 * i as f64 / 7.0).collect();
+    let ts: Vec<f64> = (0..8).map(|i| 0.20 + 0.75 * i as f64 / 7.0).collect();
+    let holes: Vec<f64> = (0..8).map(|i| 0.29 + 0.58 * i as f64 / 7.0).collect();
     println!("[points]\nframe = \"LPS\"");
     println!("c1 = {}", list(&ts, 9.0));
     println!("c2 = {}", list(&ts, 4.5));

@@ -364,7 +364,7 @@ fn range_of(key: &str) -> Option<(f64, f64, &'static str)> {
 /// Default points per interval q.
 pub const DEFAULT_POINTS_PER_INTERVAL: usize = 10;
 /// Default section spacing along C1 (mm).
-pub const DEFAULT_SECTION_SPACING_MM: f64 = 0.25;
+pub const DEFAULT_SECTION_SPACING_MM: f64 = 0.3;
 /// Default countersink head angle β (degrees): the common 90° countersink.
 pub const DEFAULT_HEAD_ANGLE_DEG: f64 = 90.0;
 /// Default head diameter Ø as a multiple of the shaft diameter (4.2 mm for 2.4 mm screws).

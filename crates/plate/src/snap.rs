@@ -89,18 +89,26 @@ pub fn surface_normals_at(mesh: &TriMesh, bvh: &Bvh, points: &[Point3]) -> Vec<V
 /// Angle-weighted normals of every vertex of `mesh` (unit; zero for a vertex that only degenerate
 /// triangles use or none). The whole-mesh form of what [`snap_to_surface`] computes locally.
 pub fn angle_weighted_vertex_normals(mesh: &TriMesh) -> Vec<Vector3> {
+    // Per-face weighted normals in parallel (each face's three corners at once), then a serial
+    // scatter in triangle order, so the sums do not depend on the thread count.
+    let corners: Vec<[Vector3; 3]> = mesh
+        .triangles()
+        .par_iter()
+        .enumerate()
+        .map(|(t, _)| [corner_weighted_normal(mesh, t, 0), corner_weighted_normal(mesh, t, 1), corner_weighted_normal(mesh, t, 2)])
+        .collect();
     let mut n = vec![Vector3::zeros(); mesh.n_vertices()];
-    for (t, tri) in mesh.triangles().iter().enumerate() {
-        for (k, &v) in tri.iter().enumerate() {
-            n[v as usize] += corner_weighted_normal(mesh, t, k);
+    for (tri, c) in mesh.triangles().iter().zip(&corners) {
+        for k in 0..3 {
+            n[tri[k] as usize] += c[k];
         }
     }
-    for v in &mut n {
+    n.par_iter_mut().for_each(|v| {
         let l = v.norm();
         if l > 0.0 {
             *v /= l;
         }
-    }
+    });
     n
 }
 
