@@ -3,9 +3,12 @@
 //!
 //! Construction: top-down binned surface-area heuristic (Wald, "On fast construction of SAH-based
 //! bounding volume hierarchies", IEEE Symposium on Interactive Ray Tracing 2007), up to 16 bins along
-//! the widest centroid axis, on compact 28-byte records with `f32` triangle boxes (the splits only);
-//! the binning and partition of the top ranges run on all threads, subtrees are built in parallel,
-//! and the exact `f64` node boxes are computed from the triangles once the tree is known. The tree
+//! the widest centroid axis, on compact 28-byte records with `f32` triangle boxes (the splits only).
+//! Bins are 4-lane arrays (one `minps`/`maxps` per update) and each level costs one pass: the
+//! partition of a range bins both halves as it classifies them (the halves' binning depends only on
+//! their bounds, which the parent's bins give). The binning and partition of the top ranges run on
+//! all threads, subtrees are built in parallel, and each subtree writes its triangles and exact
+//! `f64` node boxes as its leaves are made (inner boxes are unions of their children's). The tree
 //! depends only on the mesh, never on the thread count. Traversal: depth-first, nearer child first, with pruning against the best hit so
 //! far. Closest-point search runs on a 4-wide copy of the tree with `f32` boxes rounded outward
 //! (one node = two cache lines), which halves the dependent loads of a query; batches are processed
@@ -281,48 +284,67 @@ impl Prim {
     fn c(&self, k: usize) -> f32 {
         self.min[k] + self.max[k]
     }
-
-    #[inline(always)]
-    fn c3(&self) -> [f32; 3] {
-        [self.c(0), self.c(1), self.c(2)]
-    }
 }
 
+/// Bounds of a set of triangles: the box of their `f32` boxes and the box of their (doubled)
+/// centroids, as 4-lane arrays (lane 3 repeats lane 2 and is never read) so that every update is
+/// one `minps`/`maxps`. Also one SAH bin (its count is kept apart). 64 bytes, one cache line.
 #[derive(Clone, Copy)]
+#[repr(C, align(16))]
 struct Bin {
-    min: [f32; 3],
-    max: [f32; 3],
-    cmin: [f32; 3],
-    cmax: [f32; 3],
-    n: u32,
+    min: [f32; 4],
+    max: [f32; 4],
+    cmin: [f32; 4],
+    cmax: [f32; 4],
 }
 
 const EMPTY_BIN: Bin = Bin {
-    min: [f32::INFINITY; 3],
-    max: [f32::NEG_INFINITY; 3],
-    cmin: [f32::INFINITY; 3],
-    cmax: [f32::NEG_INFINITY; 3],
-    n: 0,
+    min: [f32::INFINITY; 4],
+    max: [f32::NEG_INFINITY; 4],
+    cmin: [f32::INFINITY; 4],
+    cmax: [f32::NEG_INFINITY; 4],
 };
+
+/// Lane-wise minimum (a select, so it compiles to `minps`; inputs are never NaN in lanes 0..3
+/// that matter, and a NaN lane only ever yields one of its operands).
+#[inline(always)]
+fn min4(a: &mut [f32; 4], b: &[f32; 4]) {
+    for k in 0..4 {
+        a[k] = if b[k] < a[k] { b[k] } else { a[k] };
+    }
+}
+
+/// Lane-wise maximum (`maxps`).
+#[inline(always)]
+fn max4(a: &mut [f32; 4], b: &[f32; 4]) {
+    for k in 0..4 {
+        a[k] = if b[k] > a[k] { b[k] } else { a[k] };
+    }
+}
 
 impl Bin {
     #[inline(always)]
-    fn add(&mut self, p: &Prim, c: &[f32; 3]) {
-        self.n += 1;
-        grow(&mut self.min, &mut self.max, &p.min, &p.max);
-        grow(&mut self.cmin, &mut self.cmax, c, c);
+    fn add(&mut self, p: &Prim) {
+        let lo = [p.min[0], p.min[1], p.min[2], p.min[2]];
+        let hi = [p.max[0], p.max[1], p.max[2], p.max[2]];
+        let c = [lo[0] + hi[0], lo[1] + hi[1], lo[2] + hi[2], lo[3] + hi[3]];
+        min4(&mut self.min, &lo);
+        max4(&mut self.max, &hi);
+        min4(&mut self.cmin, &c);
+        max4(&mut self.cmax, &c);
     }
 
     #[inline(always)]
     fn merge(&mut self, o: &Bin) {
-        self.n += o.n;
-        grow(&mut self.min, &mut self.max, &o.min, &o.max);
-        grow(&mut self.cmin, &mut self.cmax, &o.cmin, &o.cmax);
+        min4(&mut self.min, &o.min);
+        max4(&mut self.max, &o.max);
+        min4(&mut self.cmin, &o.cmin);
+        max4(&mut self.cmax, &o.cmax);
     }
 }
 
-/// Box of a range's triangles and box of their (doubled) centroids: `(min, max, cmin, cmax)`.
-type Bounds = ([f32; 3], [f32; 3], [f32; 3], [f32; 3]);
+/// Box of a range's triangles and box of their (doubled) centroids.
+type Bounds = Bin;
 
 /// Union of the bounds held by `bins`.
 fn bins_bounds(bins: &[Bin]) -> Bounds {
@@ -330,11 +352,12 @@ fn bins_bounds(bins: &[Bin]) -> Bounds {
     for bin in bins {
         b.merge(bin);
     }
-    (b.min, b.max, b.cmin, b.cmax)
+    b
 }
 
+/// Half the surface area of the box `min..max` (lanes 0..3; 0 for an empty box).
 #[inline(always)]
-fn half_area(min: &[f32; 3], max: &[f32; 3]) -> f64 {
+fn half_area(min: &[f32; 4], max: &[f32; 4]) -> f64 {
     let dx = f64::from(max[0] - min[0]);
     let dy = f64::from(max[1] - min[1]);
     let dz = f64::from(max[2] - min[2]);
@@ -346,7 +369,7 @@ fn half_area(min: &[f32; 3], max: &[f32; 3]) -> f64 {
 
 #[inline(always)]
 fn grow<T: Copy + PartialOrd>(min: &mut [T; 3], max: &mut [T; 3], bmin: &[T; 3], bmax: &[T; 3]) {
-    // Selects, not conditional stores: they compile to branch-free `minss`/`maxss` (inputs are
+    // Selects, not conditional stores: they compile to branch-free `minsd`/`maxsd` (inputs are
     // never NaN).
     for k in 0..3 {
         min[k] = if bmin[k] < min[k] { bmin[k] } else { min[k] };
@@ -358,18 +381,30 @@ fn grow<T: Copy + PartialOrd>(min: &mut [T; 3], max: &mut [T; 3], bmin: &[T; 3],
 const PAR_BIN_MIN: usize = 1 << 17;
 /// Chunk length of the parallel passes over a long range.
 const PAR_CHUNK: usize = 1 << 14;
+/// Ranges at least this long are binned into two interleaved sets of bins (even and odd
+/// positions), merged at the end: neighbouring triangles usually fall in the same bin, and two sets
+/// halve the chain of dependent read-modify-writes through it. The unions are exact, so the bins
+/// are the same.
+const TWO_SET_MIN: usize = 64;
 
 /// Bounds of a range: box of the triangles and box of their centroids.
 fn range_bounds(prims: &[Prim]) -> Bounds {
     let one = |ps: &[Prim]| {
+        let mut a = EMPTY_BIN;
         let mut b = EMPTY_BIN;
-        for p in ps {
-            b.add(p, &p.c3());
+        let mut it = ps.chunks_exact(2);
+        for pq in &mut it {
+            a.add(&pq[0]);
+            b.add(&pq[1]);
         }
-        b
+        for p in it.remainder() {
+            a.add(p);
+        }
+        a.merge(&b);
+        a
     };
     // Min/max unions are exact, so the parallel reduction is order-independent.
-    let b = if prims.len() >= PAR_BIN_MIN {
+    if prims.len() >= PAR_BIN_MIN {
         prims.par_chunks(PAR_CHUNK).map(one).reduce(
             || EMPTY_BIN,
             |mut a, b| {
@@ -379,142 +414,250 @@ fn range_bounds(prims: &[Prim]) -> Bounds {
         )
     } else {
         one(prims)
-    };
-    (b.min, b.max, b.cmin, b.cmax)
-}
-
-/// Bins along axis `k` (bin of a centroid: `(c - c0) * scale`, clamped).
-#[inline(always)]
-fn bin_of(c: f32, c0: f32, scale: f32, nb: usize) -> usize {
-    (((c - c0) * scale) as usize).min(nb - 1)
-}
-
-fn fill_bins(prims: &[Prim], k: usize, c0: f32, scale: f32, nb: usize) -> [Bin; N_BINS] {
-    let one = |ps: &[Prim]| {
-        let mut bins = [EMPTY_BIN; N_BINS];
-        for p in ps {
-            let c = p.c3();
-            bins[bin_of(c[k], c0, scale, nb)].add(p, &c);
-        }
-        bins
-    };
-    if prims.len() >= PAR_BIN_MIN {
-        prims.par_chunks(PAR_CHUNK).map(one).reduce(
-            || [EMPTY_BIN; N_BINS],
-            |mut a, b| {
-                for (x, y) in a.iter_mut().zip(&b) {
-                    x.merge(y);
-                }
-                a
-            },
-        )
-    } else {
-        one(prims)
     }
 }
 
-/// The best SAH split of `prims` along axis `k` with 16 bins: (cost, bins on the left, bounds of the
-/// left and right halves), or `None` when every centroid falls in one bin.
-fn sah_axis(
-    prims: &[Prim],
-    k: usize,
+/// Bins along axis `k` (bin of a centroid: `(c - c0) * scale`, clamped). `c >= c0` and the
+/// product is at most about `nb`, so the `i32` conversion cannot saturate; a NaN (from infinite
+/// `f32` boxes) gives bin 0, as before.
+#[inline(always)]
+fn bin_of(c: f32, c0: f32, scale: f32, nb: usize) -> usize {
+    (((c - c0) * scale) as i32).clamp(0, nb as i32 - 1) as usize
+}
+
+/// How a range is binned: along `axis`, bin of a doubled centroid `c` is `bin_of(c, c0, scale, nb)`.
+/// A function of the range's length and bounds only.
+#[derive(Clone, Copy)]
+struct Params {
+    axis: usize,
     c0: f32,
     scale: f32,
     nb: usize,
-) -> Option<(f64, usize, Bounds, Bounds)> {
-    let n = prims.len();
-    let bins = fill_bins(prims, k, c0, scale, nb);
+}
+
+impl Params {
+    /// Binning of a range of `n` triangles with bounds `b`: `None` for a range that is always a
+    /// leaf (`n <= MIN_SPLIT`) or whose centroids all fall in one bin.
+    #[inline]
+    fn of(n: usize, b: &Bounds) -> Option<Params> {
+        if n <= MIN_SPLIT {
+            return None;
+        }
+        // Binned SAH along the axis of largest centroid extent.
+        let nb = n.min(N_BINS);
+        let (cmin, cmax) = (&b.cmin, &b.cmax);
+        let axis = (0..3).fold(0, |w, k| if cmax[k] - cmin[k] > cmax[w] - cmin[w] { k } else { w });
+        let scale = nb as f32 / (cmax[axis] - cmin[axis]);
+        (scale > 0.0 && scale.is_finite()).then_some(Params { axis, c0: cmin[axis], scale, nb })
+    }
+
+    #[inline(always)]
+    fn bin(&self, p: &Prim) -> usize {
+        bin_of(p.c(self.axis), self.c0, self.scale, self.nb)
+    }
+}
+
+/// SAH bins of a range: bounds and counts of the first `nb` bins (the others are unused).
+#[derive(Clone, Copy)]
+struct Bins {
+    b: [Bin; N_BINS],
+    n: [u32; N_BINS],
+}
+
+impl Bins {
+    const EMPTY: Bins = Bins { b: [EMPTY_BIN; N_BINS], n: [0; N_BINS] };
+
+    /// Empties the first `nb` bins (the others are never read).
+    #[inline(always)]
+    fn reset(&mut self, nb: usize) {
+        self.b[..nb].fill(EMPTY_BIN);
+        self.n[..nb].fill(0);
+    }
+
+    #[inline(always)]
+    fn add(&mut self, i: usize, p: &Prim) {
+        self.n[i] += 1;
+        self.b[i].add(p);
+    }
+}
+
+/// Bins `prims` as `pp` says into `out` (one pass; on all threads for long ranges).
+fn fill_bins(prims: &[Prim], pp: &Params, out: &mut Bins) {
+    let nb = pp.nb;
+    let one = |ps: &[Prim], out: &mut Bins| {
+        out.reset(nb);
+        if ps.len() >= TWO_SET_MIN {
+            let mut odd = [EMPTY_BIN; N_BINS];
+            let mut it = ps.chunks_exact(2);
+            for pq in &mut it {
+                let i = pp.bin(&pq[0]);
+                let j = pp.bin(&pq[1]);
+                out.add(i, &pq[0]);
+                out.n[j] += 1;
+                odd[j].add(&pq[1]);
+            }
+            for p in it.remainder() {
+                out.add(pp.bin(p), p);
+            }
+            for (x, y) in out.b[..nb].iter_mut().zip(&odd) {
+                x.merge(y);
+            }
+        } else {
+            for p in ps {
+                out.add(pp.bin(p), p);
+            }
+        }
+    };
+    if prims.len() >= PAR_BIN_MIN {
+        let parts: Vec<Bins> = prims
+            .par_chunks(PAR_CHUNK)
+            .map(|c| {
+                let mut b = Bins::EMPTY;
+                one(c, &mut b);
+                b
+            })
+            .collect();
+        out.reset(nb);
+        for p in &parts {
+            for i in 0..nb {
+                out.b[i].merge(&p.b[i]);
+                out.n[i] += p.n[i];
+            }
+        }
+    } else {
+        one(prims, out);
+    }
+}
+
+/// The best SAH split of `n` triangles binned in `bins` (`nb` bins): (cost, bins on the left,
+/// triangles on the left, bounds of the left and right halves), or `None` when every centroid falls
+/// in one bin.
+fn sah(bins: &Bins, n: usize, nb: usize) -> Option<(f64, usize, usize, Bounds, Bounds)> {
     let mut right_cost = [0.0f64; N_BINS];
-    let mut rmin = [f32::INFINITY; 3];
-    let mut rmax = [f32::NEG_INFINITY; 3];
+    let mut r = EMPTY_BIN;
     let mut rn = 0u32;
     for b in (1..nb).rev() {
-        let bin = &bins[b];
-        grow(&mut rmin, &mut rmax, &bin.min, &bin.max);
-        rn += bin.n;
-        right_cost[b] = half_area(&rmin, &rmax) * rn as f64;
+        min4(&mut r.min, &bins.b[b].min);
+        max4(&mut r.max, &bins.b[b].max);
+        rn += bins.n[b];
+        right_cost[b] = half_area(&r.min, &r.max) * rn as f64;
     }
-    let mut lmin = [f32::INFINITY; 3];
-    let mut lmax = [f32::NEG_INFINITY; 3];
+    let mut l = EMPTY_BIN;
     let mut ln = 0u32;
-    let mut best: Option<(f64, usize)> = None;
+    let mut best: Option<(f64, usize, u32)> = None;
     for b in 0..nb - 1 {
-        let bin = &bins[b];
-        grow(&mut lmin, &mut lmax, &bin.min, &bin.max);
-        ln += bin.n;
+        min4(&mut l.min, &bins.b[b].min);
+        max4(&mut l.max, &bins.b[b].max);
+        ln += bins.n[b];
         if ln == 0 || ln as usize == n {
             continue;
         }
-        let cost = half_area(&lmin, &lmax) * ln as f64 + right_cost[b + 1];
-        if best.is_none_or(|(c, _)| cost < c) {
-            best = Some((cost, b + 1));
+        let cost = half_area(&l.min, &l.max) * ln as f64 + right_cost[b + 1];
+        if best.is_none_or(|(c, _, _)| cost < c) {
+            best = Some((cost, b + 1, ln));
         }
     }
-    best.map(|(cost, l)| (cost, l, bins_bounds(&bins[..l]), bins_bounds(&bins[l..nb])))
+    best.map(|(cost, l, ln)| (cost, l, ln as usize, bins_bounds(&bins.b[..l]), bins_bounds(&bins.b[l..nb])))
 }
 
-/// A split: position and the bounds of both halves.
-type Split = Option<(usize, Bounds, Bounds)>;
+/// A split: position, the bounds of both halves and whether the halves' bins were filled on the
+/// way (left, right).
+type Split = Option<(usize, Bounds, Bounds, bool, bool)>;
 
-/// Decides how to split `prims` with bounds `bounds` (SAH), partitions it in place (using `scratch`,
-/// of the same length, for long ranges) and returns the split position with the halves' bounds
-/// (taken from the bins, so no extra pass), or `None` for a leaf.
-fn split_range(prims: &mut [Prim], bounds: Bounds, scratch: &mut [Prim]) -> Split {
+/// Decides how to split `prims` with bounds `bounds` (SAH on the bins in `cur`, which are filled
+/// here unless `have`), partitions it in place (using `scratch`, of the same length, for long
+/// ranges) and returns the split, or `None` for a leaf. The halves' bounds come from the bins, and a
+/// sequential partition bins each half as it goes (the left half into `cur`, the right one into
+/// `right`, as [`Params::of`] says for each half), so each level of the tree costs one pass.
+fn split_range(
+    prims: &mut [Prim],
+    bounds: &Bounds,
+    have: bool,
+    cur: &mut Bins,
+    right: &mut Bins,
+    scratch: &mut [Prim],
+) -> Split {
     let n = prims.len();
-    let (min, max, cmin, cmax) = bounds;
     if n <= MIN_SPLIT {
         return None;
     }
-    let area = half_area(&min, &max);
-    // Binned SAH along the axis of largest centroid extent.
-    let nb = n.min(N_BINS);
-    let axis = (0..3).fold(0, |w, k| if cmax[k] - cmin[k] > cmax[w] - cmin[w] { k } else { w });
-    let scale = nb as f32 / (cmax[axis] - cmin[axis]);
-    let best =
-        if scale > 0.0 && scale.is_finite() { sah_axis(prims, axis, cmin[axis], scale, nb) } else { None };
-    match best {
-        Some((cost, left_bins, lb, rb)) => {
+    let area = half_area(&bounds.min, &bounds.max);
+    let pp = Params::of(n, bounds);
+    let best = pp.and_then(|pp| {
+        if !have {
+            fill_bins(prims, &pp, cur);
+        }
+        sah(cur, n, pp.nb)
+    });
+    match (best, pp) {
+        (Some((cost, left_bins, n_left, lb, rb)), Some(pp)) => {
             let split_cost = TRAVERSAL_COST * area + cost;
             if n <= MAX_LEAF && split_cost >= area * n as f64 {
                 return None;
             }
-            let c0 = cmin[axis];
-            let goes_left = |p: &Prim| bin_of(p.c(axis), c0, scale, nb) < left_bins;
-            let mid = if n >= PAR_BIN_MIN {
-                partition_par(prims, scratch, goes_left)
-            } else {
-                partition(prims, goes_left)
-            };
-            Some((mid, lb, rb))
+            if n >= PAR_BIN_MIN {
+                let mid = partition_par(prims, scratch, |p: &Prim| pp.bin(p) < left_bins);
+                return Some((mid, lb, rb, false, false));
+            }
+            let lp = Params::of(n_left, &lb);
+            let rp = Params::of(n - n_left, &rb);
+            if let Some(lp) = &lp {
+                cur.reset(lp.nb);
+            }
+            if let Some(rp) = &rp {
+                right.reset(rp.nb);
+            }
+            let mid = partition_binned(prims, &pp, left_bins, (lp.as_ref(), cur), (rp.as_ref(), right));
+            debug_assert_eq!(mid, n_left);
+            Some((mid, lb, rb, lp.is_some(), rp.is_some()))
         }
-        None => {
+        _ => {
             // All centroids coincide: halve by position (only reached for n > MIN_SPLIT).
             if n <= MAX_LEAF {
                 None
             } else {
                 let m = n / 2;
-                Some((m, range_bounds(&prims[..m]), range_bounds(&prims[m..])))
+                Some((m, range_bounds(&prims[..m]), range_bounds(&prims[m..]), false, false))
             }
         }
     }
 }
 
-/// In-place partition; returns the number of elements for which `left` holds (they come first).
-fn partition(idx: &mut [Prim], left: impl Fn(&Prim) -> bool) -> usize {
-    // Hoare's scheme: only misplaced pairs are swapped.
+/// Where a partition bins one half: its binning (`None`: not binned) and its bins.
+type HalfBins<'a> = (Option<&'a Params>, &'a mut Bins);
+
+/// In-place partition of `idx` by `pp.bin(p) < left_bins` (those come first; returns how many),
+/// binning every element into its half's bins as it is classified. Hoare's scheme: only misplaced
+/// pairs are swapped, and every element is classified exactly once.
+fn partition_binned(idx: &mut [Prim], pp: &Params, left_bins: usize, l: HalfBins, r: HalfBins) -> usize {
+    let (lp, lb) = l;
+    let (rp, rb) = r;
+    let left = |p: &Prim| pp.bin(p) < left_bins;
     let mut i = 0;
     let mut j = idx.len();
     loop {
         while i < j && left(&idx[i]) {
+            if let Some(lp) = lp {
+                lb.add(lp.bin(&idx[i]), &idx[i]);
+            }
             i += 1;
         }
         while i < j && !left(&idx[j - 1]) {
+            if let Some(rp) = rp {
+                rb.add(rp.bin(&idx[j - 1]), &idx[j - 1]);
+            }
             j -= 1;
         }
         if i >= j {
             return i;
         }
         idx.swap(i, j - 1);
+        if let Some(lp) = lp {
+            lb.add(lp.bin(&idx[i]), &idx[i]);
+        }
+        if let Some(rp) = rp {
+            rb.add(rp.bin(&idx[j - 1]), &idx[j - 1]);
+        }
         i += 1;
         j -= 1;
     }
@@ -558,30 +701,130 @@ fn partition_par(prims: &mut [Prim], scratch: &mut [Prim], left: impl Fn(&Prim) 
 /// A placeholder node (boxes are filled in once the tree is complete).
 const BLANK: Node = Node { min: [0.0; 3], max: [0.0; 3], index: 0, count: 0 };
 
-/// Builds the subtree of `idx` (positions `base ..` of the BVH order) on one thread. The returned
-/// nodes have their root at 0 and child indices relative to it; boxes are left blank.
-fn build_seq(idx: &mut [Prim], bounds: Bounds, base: usize) -> Vec<Node> {
-    let mut out = Vec::with_capacity(2 * idx.len() / 3 + 1);
+/// What the leaves are made from: the mesh and the box padding.
+struct Ctx<'a> {
+    pos: &'a [Point3],
+    tri: &'a [[u32; 3]],
+    pad: f64,
+}
+
+/// Outputs of a range in BVH order: triangle corners and ids (same length as its prims).
+struct Out<'a> {
+    tris: &'a mut [[Point3; 3]],
+    ids: &'a mut [u32],
+}
+
+impl Out<'_> {
+    fn split_at(&mut self, m: usize) -> (Out<'_>, Out<'_>) {
+        let (ta, tb) = self.tris.split_at_mut(m);
+        let (ia, ib) = self.ids.split_at_mut(m);
+        (Out { tris: ta, ids: ia }, Out { tris: tb, ids: ib })
+    }
+}
+
+/// A leaf over `prims` (at positions `s ..` of `out`, `base + s ..` of the BVH order): writes its
+/// triangles' corners and ids and returns the node with its exact box, padded by `ctx.pad`.
+fn make_leaf(prims: &[Prim], s: usize, base: usize, out: &mut Out, ctx: &Ctx) -> Node {
+    let (mut min, mut max) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for (k, p) in prims.iter().enumerate() {
+        let t = ctx.tri[p.id as usize];
+        let c = [ctx.pos[t[0] as usize], ctx.pos[t[1] as usize], ctx.pos[t[2] as usize]];
+        for q in &c {
+            let a = arr(q);
+            grow(&mut min, &mut max, &a, &a);
+        }
+        out.tris[s + k] = c;
+        out.ids[s + k] = p.id;
+    }
+    for k in 0..3 {
+        min[k] -= ctx.pad;
+        max[k] += ctx.pad;
+    }
+    Node { min, max, index: (base + s) as u32, count: prims.len() as u32 }
+}
+
+/// Sets the box of every inner node of `nodes` (children follow their parents) to the union of its
+/// children's.
+fn union_boxes(nodes: &mut [Node]) {
+    for i in (0..nodes.len()).rev() {
+        let nd = nodes[i];
+        if !nd.is_leaf() {
+            let (l, r) = (&nodes[nd.index as usize], &nodes[nd.index as usize + 1]);
+            let (mut min, mut max) = (l.min, l.max);
+            grow(&mut min, &mut max, &r.min, &r.max);
+            nodes[i].min = min;
+            nodes[i].max = max;
+        }
+    }
+}
+
+/// A range still to be built: its node, positions `s .. e`, bounds, and its slot in the stack of
+/// bins with whether that holds the range's bins.
+struct Task {
+    node: usize,
+    s: usize,
+    e: usize,
+    bounds: Bounds,
+    slot: usize,
+    have: bool,
+}
+
+/// Builds the subtree of `idx` (positions `base ..` of the BVH order) on one thread, starting from
+/// the root's bins when `bins` holds them, writing the triangles into `res`. The returned nodes have
+/// their root at 0, child indices relative to it and their exact boxes.
+fn build_seq(
+    idx: &mut [Prim],
+    bounds: Bounds,
+    bins: Option<Box<Bins>>,
+    base: usize,
+    res: &mut Out,
+    ctx: &Ctx,
+) -> Vec<Node> {
+    // A binary tree over n >= 1 triangles has at most 2n - 1 nodes.
+    let mut out = Vec::with_capacity(2 * idx.len());
     out.push(BLANK);
-    let mut todo: Vec<(usize, usize, usize, Bounds)> = vec![(0, 0, idx.len(), bounds)];
-    while let Some((node, s, e, b)) = todo.pop() {
+    let mut todo: Vec<Task> = Vec::with_capacity(STACK);
+    // Bins of pending ranges, one slot per pending right half plus the current range's: a range's
+    // left half inherits its slot, its right half takes the next free one. Slots above a popped
+    // task's belong to finished ranges.
+    let have = bins.is_some();
+    let mut slots: Vec<Bins> = vec![bins.map_or(Bins::EMPTY, |b| *b)];
+    let mut top = 1;
+    // The left half is built next without a trip through the stack (the node order is that of a
+    // depth-first walk that pushes the right half, then the left).
+    let mut next = Some(Task { node: 0, s: 0, e: idx.len(), bounds, slot: 0, have });
+    loop {
+        let t = match next.take() {
+            Some(t) => t,
+            None => match todo.pop() {
+                Some(t) => {
+                    top = t.slot + 1;
+                    t
+                }
+                None => break,
+            },
+        };
+        if top == slots.len() {
+            slots.push(Bins::EMPTY);
+        }
+        let (lo, hi) = slots.split_at_mut(top);
+        let (s, e) = (t.s, t.e);
         let mut nd = BLANK;
-        match split_range(&mut idx[s..e], b, &mut []) {
-            None => {
-                nd.index = (base + s) as u32;
-                nd.count = (e - s) as u32;
-            }
-            Some((m, lb, rb)) => {
+        match split_range(&mut idx[s..e], &t.bounds, t.have, &mut lo[t.slot], &mut hi[0], &mut []) {
+            None => nd = make_leaf(&idx[s..e], s, base, res, ctx),
+            Some((m, lb, rb, lhave, rhave)) => {
                 let l = out.len();
                 out.push(BLANK);
                 out.push(BLANK);
                 nd.index = l as u32;
-                todo.push((l + 1, s + m, e, rb));
-                todo.push((l, s, s + m, lb));
+                todo.push(Task { node: l + 1, s: s + m, e, bounds: rb, slot: top, have: rhave });
+                top += 1;
+                next = Some(Task { node: l, s, e: s + m, bounds: lb, slot: t.slot, have: lhave });
             }
         }
-        out[node] = nd;
+        out[t.node] = nd;
     }
+    union_boxes(&mut out);
     out
 }
 
@@ -593,18 +836,34 @@ enum Top {
 }
 
 /// Builds in parallel: large ranges are split here and their halves built with `rayon::join`.
-fn build_par(idx: &mut [Prim], scratch: &mut [Prim], bounds: Bounds, base: usize) -> Top {
+fn build_par(
+    idx: &mut [Prim],
+    scratch: &mut [Prim],
+    bounds: Bounds,
+    bins: Option<Box<Bins>>,
+    base: usize,
+    mut res: Out,
+    ctx: &Ctx,
+) -> Top {
     if idx.len() < PAR_BUILD_MIN {
-        return Top::Seq(build_seq(idx, bounds, base));
+        return Top::Seq(build_seq(idx, bounds, bins, base, &mut res, ctx));
     }
-    let Some((m, lb, rb)) = split_range(idx, bounds, scratch) else {
-        let count = idx.len() as u32;
-        return Top::Seq(vec![Node { index: base as u32, count, ..BLANK }]);
+    let have = bins.is_some();
+    let mut cur = bins.unwrap_or_else(|| Box::new(Bins::EMPTY));
+    let mut right = Box::new(Bins::EMPTY);
+    let Some((m, lb, rb, lhave, rhave)) = split_range(idx, &bounds, have, &mut cur, &mut right, scratch)
+    else {
+        return Top::Seq(vec![make_leaf(idx, 0, base, &mut res, ctx)]);
     };
+    let (lbins, rbins) = (lhave.then_some(cur), rhave.then_some(right));
     let (li, ri) = idx.split_at_mut(m);
     // `scratch` is empty when the whole mesh is too small for parallel partitions.
     let (ls, rs) = if scratch.is_empty() { (&mut [][..], &mut [][..]) } else { scratch.split_at_mut(m) };
-    let (l, r) = rayon::join(|| build_par(li, ls, lb, base), || build_par(ri, rs, rb, base + m));
+    let (lo, ro) = res.split_at(m);
+    let (l, r) = rayon::join(
+        || build_par(li, ls, lb, lbins, base, lo, ctx),
+        || build_par(ri, rs, rb, rbins, base + m, ro, ctx),
+    );
     Top::Split(Box::new((l, r)))
 }
 
@@ -628,6 +887,10 @@ fn flatten(t: Top, out: &mut Vec<Node>, slot: usize) {
             let (l, r) = *lr;
             flatten(l, out, c);
             flatten(r, out, c + 1);
+            let (mut min, mut max) = (out[c].min, out[c].max);
+            grow(&mut min, &mut max, &out[c + 1].min, &out[c + 1].max);
+            out[slot].min = min;
+            out[slot].max = max;
         }
         Top::Seq(v) => {
             let off = (out.len() - 1) as u32; // node k >= 1 goes to k + off
@@ -639,38 +902,6 @@ fn flatten(t: Top, out: &mut Vec<Node>, slot: usize) {
             };
             out[slot] = shift(v[0]);
             out.extend(v[1..].iter().map(|&nd| shift(nd)));
-        }
-    }
-}
-
-/// Fills in the exact boxes, padded by `pad`: a leaf's from its triangles' corners (in parallel), an
-/// inner node's as the union of its children's (children always follow their parent).
-fn fill_boxes(nodes: &mut [Node], tris: &[[Point3; 3]], pad: f64) {
-    nodes.par_iter_mut().with_min_len(1024).for_each(|nd| {
-        if nd.is_leaf() {
-            let (mut min, mut max) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-            for t in &tris[nd.index as usize..(nd.index + nd.count) as usize] {
-                for p in t {
-                    let a = arr(p);
-                    grow(&mut min, &mut max, &a, &a);
-                }
-            }
-            for k in 0..3 {
-                min[k] -= pad;
-                max[k] += pad;
-            }
-            nd.min = min;
-            nd.max = max;
-        }
-    });
-    for i in (0..nodes.len()).rev() {
-        let nd = nodes[i];
-        if !nd.is_leaf() {
-            let (l, r) = (nodes[nd.index as usize], nodes[nd.index as usize + 1]);
-            let (mut min, mut max) = (l.min, l.max);
-            grow(&mut min, &mut max, &r.min, &r.max);
-            nodes[i].min = min;
-            nodes[i].max = max;
         }
     }
 }
@@ -720,7 +951,15 @@ impl Bvh {
         }
         let pos = mesh.positions();
         let tri = mesh.triangles();
-        let scale = pos.iter().fold(0.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()).max(p.z.abs()));
+        // Largest |coordinate| (exact, so any order; four lanes so that it vectorises).
+        let scale = pos
+            .iter()
+            .fold([0.0f64; 4], |m, p| {
+                let a = [p.x.abs(), p.y.abs(), p.z.abs(), 0.0];
+                std::array::from_fn(|k| if a[k] > m[k] { a[k] } else { m[k] })
+            })
+            .into_iter()
+            .fold(0.0f64, fmax);
         let pad = tol::BVH_BOX_PAD_REL * scale.max(1.0);
         let mut prims: Vec<Prim> = tri
             .par_iter()
@@ -739,21 +978,16 @@ impl Bvh {
         let bounds = range_bounds(&prims);
         let mut scratch: Vec<Prim> =
             if n >= PAR_BIN_MIN { prims.par_iter().copied().collect() } else { Vec::new() };
-        let top = build_par(&mut prims, &mut scratch, bounds, 0);
+        let mut tris = vec![[Point3::origin(); 3]; n];
+        let mut idx = vec![0u32; n];
+        let ctx = Ctx { pos, tri, pad };
+        let res = Out { tris: &mut tris, ids: &mut idx };
+        let top = build_par(&mut prims, &mut scratch, bounds, None, 0, res, &ctx);
         drop(scratch);
+        drop(prims);
         let mut nodes = Vec::with_capacity(top_len(&top));
         nodes.push(BLANK);
         flatten(top, &mut nodes, 0);
-        let idx: Vec<u32> = prims.par_iter().map(|p| p.id).collect();
-        drop(prims);
-        let tris: Vec<[Point3; 3]> = idx
-            .par_iter()
-            .map(|&i| {
-                let t = tri[i as usize];
-                [pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]]
-            })
-            .collect();
-        fill_boxes(&mut nodes, &tris, pad);
         let qnodes = build_qnodes(&nodes);
         Bvh { nodes, qnodes, tris, ids: idx }
     }
@@ -1137,6 +1371,48 @@ mod tests {
             let h = b.closest_point(&p).unwrap();
             assert_eq!((h.distance_squared, h.triangle), (bd, bt));
         }
+    }
+
+    #[test]
+    fn mid_size_tree_is_exact_and_identical_for_one_and_two_threads() {
+        // 2·150² = 45 000 triangles: parallel subtrees (above PAR_BUILD_MIN) with sequential,
+        // binning partitions (below PAR_BIN_MIN), like the 40 k-triangle meshes of the plate designer.
+        let m = grid(150);
+        assert!(m.n_triangles() >= 2 * PAR_BUILD_MIN && m.n_triangles() < PAR_BIN_MIN);
+        let pool = |t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+        let b1 = pool(1).install(|| Bvh::build(&m));
+        let b2 = pool(2).install(|| Bvh::build(&m));
+        assert_eq!(b1.ids, b2.ids);
+        assert_eq!(b1.tris, b2.tris);
+        assert_eq!(b1.nodes.len(), b2.nodes.len());
+        for (x, y) in b1.nodes.iter().zip(&b2.nodes) {
+            assert_eq!((x.min, x.max, x.index, x.count), (y.min, y.max, y.index, y.count));
+        }
+        // Each leaf's box is exactly its corners' box grown by the padding; each inner box is
+        // exactly the union of its children's.
+        let pad = tol::BVH_BOX_PAD_REL * 150.0;
+        let mut seen = vec![0u32; m.n_triangles()];
+        for nd in &b1.nodes {
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            if nd.is_leaf() {
+                for k in nd.index as usize..(nd.index + nd.count) as usize {
+                    seen[b1.ids[k] as usize] += 1;
+                    assert_eq!(b1.tris[k], m.triangle(b1.ids[k] as usize));
+                    for p in &b1.tris[k] {
+                        grow(&mut lo, &mut hi, &arr(p), &arr(p));
+                    }
+                }
+                lo = lo.map(|v| v - pad);
+                hi = hi.map(|v| v + pad);
+            } else {
+                for c in [nd.index, nd.index + 1] {
+                    let c = &b1.nodes[c as usize];
+                    grow(&mut lo, &mut hi, &c.min, &c.max);
+                }
+            }
+            assert_eq!((nd.min, nd.max), (lo, hi));
+        }
+        assert!(seen.iter().all(|&s| s == 1));
     }
 
     #[test]
