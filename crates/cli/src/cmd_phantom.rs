@@ -141,7 +141,7 @@ fn run_arches(a: ArchesArgs) -> Result<()> {
 }
 
 /// The README's main job: a phantom mandible, written and checked.
-pub fn demo(a: DemoArgs, _ctx: &Ctx) -> Result<()> {
+pub fn demo(a: DemoArgs, ctx: &Ctx) -> Result<()> {
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("{}: cannot create folder", a.output.display()))?;
     let args = MandibleArgs {
@@ -153,13 +153,32 @@ pub fn demo(a: DemoArgs, _ctx: &Ctx) -> Result<()> {
     let t0 = std::time::Instant::now();
     let (_, _) = write_mandible(&args)?;
     let t_gen = t0.elapsed().as_secs_f64();
-    // Check what was written, as a user would: read the file back.
-    let mesh = jawcad_meshio::read_mesh(&args.output)?;
-    let report = check::check(&mesh, &check::CheckOptions::default());
     outln!("phantom mandible written to {} ({t_gen:.2} s)", args.output.display());
     outln!("landmarks written to {}", a.output.join("mandible_landmarks.json").display());
+    // The shipped phantom case, beside the bone it names.
+    let case = a.output.join("case.toml");
+    jawcad_core::write_atomic(&case, |w| w.write_all(PHANTOM_CASE.as_bytes()))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", case.display()))?;
+    outln!("case file written to {}", case.display());
     outln!();
-    outln!("jawcad mesh check {}", args.output.display());
+    outln!("jawcad plate design {} -o {}", case.display(), a.output.join("plate.stl").display());
+    let design = crate::cmd_plate::DesignArgs {
+        case: Some(case),
+        output: a.output.join("plate.stl"),
+        report: None,
+        gap_map: Some(a.output.join("plate_gap.ply")),
+        watch: false,
+        keys: Default::default(),
+    };
+    crate::cmd_plate::design_once(&design, ctx)?;
+    // Check what was written, as a user would: read the plate back.
+    let mesh = jawcad_meshio::read_mesh(&design.output)?;
+    let report = check::check(&mesh, &check::CheckOptions::default());
+    outln!();
+    outln!("jawcad mesh check {}", design.output.display());
     out!("{report}");
     Ok(())
 }
+
+/// The README's main job designs this case (`cases/phantom_left_body/case.toml`) on the phantom.
+const PHANTOM_CASE: &str = include_str!("../../../cases/phantom_left_body/case.toml");

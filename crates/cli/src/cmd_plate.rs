@@ -142,17 +142,22 @@ fn init(a: &InitArgs) -> Result<()> {
 }
 
 fn overrides(k: &KeyFlags, output: &Path) -> Result<CaseOverrides> {
-    let bad = |flag: &str, v: &str, want: &str| anyhow::anyhow!("command line: --{flag} {v}: expected {want}");
+    let bad =
+        |flag: &str, v: &str, want: &str| anyhow::anyhow!("command line: --{flag} {v}: expected {want}");
     let placement = match &k.placement {
         Some(v) => Some(Placement::from_name(v).ok_or_else(|| bad("placement", v, "seated or centered"))?),
         None => None,
     };
     let parametrisation = match &k.parametrisation {
-        Some(v) => Some(Parametrisation::from_name(v).ok_or_else(|| bad("parametrisation", v, "index or chord"))?),
+        Some(v) => {
+            Some(Parametrisation::from_name(v).ok_or_else(|| bad("parametrisation", v, "index or chord"))?)
+        }
         None => None,
     };
     let format = match k.format.clone().or_else(|| format_from_extension(output)) {
-        Some(v) => Some(OutputFormat::from_name(&v).ok_or_else(|| bad("format", &v, "stl, stl-ascii or 3mf"))?),
+        Some(v) => {
+            Some(OutputFormat::from_name(&v).ok_or_else(|| bad("format", &v, "stl, stl-ascii or 3mf"))?)
+        }
         None => None,
     };
     Ok(CaseOverrides {
@@ -188,15 +193,16 @@ fn format_from_extension(p: &Path) -> Option<String> {
 }
 
 /// One design: returns the files it depends on (for `--watch`).
-fn design_once(a: &DesignArgs, ctx: &Ctx) -> Result<Vec<PathBuf>> {
+pub fn design_once(a: &DesignArgs, ctx: &Ctx) -> Result<Vec<PathBuf>> {
     let started = Instant::now();
     let base = match &a.case {
         Some(p) => Some(case::load_case(p)?),
         None => None,
     };
     let resolved = case::from_overrides(base, &overrides(&a.keys, &a.output)?)?;
-    let (design, report) =
-        ctx.stage("plate design", || design_case(&resolved, &a.output, &RunOptions { started: Some(started) }))?;
+    let (design, report) = ctx.stage("plate design", || {
+        design_case(&resolved, &a.output, &RunOptions { started: Some(started) })
+    })?;
     let report_path = a.report.clone().unwrap_or_else(|| default_report_path(&a.output));
     let json = serde_json::to_string_pretty(&report)?;
     jawcad_core::write_atomic(&report_path, |w| w.write_all(json.as_bytes()))
@@ -204,7 +210,11 @@ fn design_once(a: &DesignArgs, ctx: &Ctx) -> Result<Vec<PathBuf>> {
     if let Some(g) = &a.gap_map {
         let mut m = design.mesh.clone();
         m.set_vertex_quality(Some(design.gap_mm.clone()))?;
-        jawcad_meshio::write_mesh(g, &m, &jawcad_meshio::WriteOptions { format: None, header: Some(report.provenance.one_line()) })?;
+        jawcad_meshio::write_mesh(
+            g,
+            &m,
+            &jawcad_meshio::WriteOptions { format: None, header: Some(report.provenance.one_line()) },
+        )?;
     }
     outln!(
         "plate written to {} ({} triangles, {:.1} mm³, {} holes, {:.1} ms); report {}",
@@ -247,4 +257,3 @@ fn watch(a: &DesignArgs, ctx: &Ctx) -> Result<()> {
         }
     }
 }
-

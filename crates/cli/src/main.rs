@@ -54,7 +54,8 @@ enum Command {
     Plate(cmd_plate::PlateCommand),
     /// Draw meshes offscreen to a PNG.
     Render(cmd_render::RenderArgs),
-    /// The main job on the built-in phantom: generate a mandible, write it and print its check report.
+    /// The main job on the built-in phantom: generate a mandible, design a 10-hole plate on it from the
+    /// shipped case file, write the plate, its report and its gap map, and print the plate's check.
     Demo(cmd_phantom::DemoArgs),
 }
 

@@ -34,11 +34,13 @@ fn main() {
         )
     };
     let list = |ts: &[f64], h: f64| {
-        let v: Vec<String> =
-            ts.iter().map(|&t| {
+        let v: Vec<String> = ts
+            .iter()
+            .map(|&t| {
                 let p = pick(t, h);
                 format!("[{:.3}, {:.3}, {:.3}]", p.x, p.y, p.z)
-            }).collect();
+            })
+            .collect();
         format!("[\n    {},\n]", v.join(",\n    "))
     };
     eprintln!("menton to gonion: {:.1} mm", (go - me).norm());

@@ -23,7 +23,8 @@ fn main() {
         Some(p) => PathBuf::from(p),
         None => {
             let ph = jawcad_phantom::mandible::mandible(&Default::default()).expect("phantom");
-            jawcad_meshio::write_mesh(&dir.path().join("mandible.stl"), &ph.mesh, &Default::default()).expect("write");
+            jawcad_meshio::write_mesh(&dir.path().join("mandible.stl"), &ph.mesh, &Default::default())
+                .expect("write");
             let case = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/phantom_left_body/case.toml");
             let p = dir.path().join("case.toml");
             std::fs::copy(case, &p).expect("copy case");
@@ -39,7 +40,8 @@ fn main() {
     let mut holes = 0;
     for _ in 0..runs {
         let t0 = Instant::now();
-        let case = from_overrides(Some(load_case(&case_path).expect("case")), &CaseOverrides::default()).expect("case");
+        let case = from_overrides(Some(load_case(&case_path).expect("case")), &CaseOverrides::default())
+            .expect("case");
         let t_case = t0.elapsed().as_secs_f64() * 1e3;
         let (_, report) = design_case(&case, &out, &RunOptions { started: Some(t0) }).expect("design");
         let t_r = Instant::now();

@@ -174,7 +174,10 @@ pub fn run(
         if edge < opts.min_hole_edge_mm {
             warnings.push(Warning {
                 kind: "hole_edge",
-                message: format!("hole {}: {:.2} mm of plate beside the shaft (limit {:.2} mm)", h.index, edge, opts.min_hole_edge_mm),
+                message: format!(
+                    "hole {}: {:.2} mm of plate beside the shaft (limit {:.2} mm)",
+                    h.index, edge, opts.min_hole_edge_mm
+                ),
                 location: h.centre,
                 arc_mm: Some(h.arc_mm),
                 hole: Some(h.index),
@@ -182,7 +185,10 @@ pub fn run(
         } else if head < opts.min_head_edge_mm {
             warnings.push(Warning {
                 kind: "head_edge",
-                message: format!("hole {}: {:.2} mm of plate beside the countersink (limit {:.2} mm)", h.index, head, opts.min_head_edge_mm),
+                message: format!(
+                    "hole {}: {:.2} mm of plate beside the countersink (limit {:.2} mm)",
+                    h.index, head, opts.min_head_edge_mm
+                ),
                 location: h.centre,
                 arc_mm: Some(h.arc_mm),
                 hole: Some(h.index),
@@ -270,7 +276,10 @@ pub fn run(
         if rate > opts.max_twist_deg_per_mm {
             warnings.push(Warning {
                 kind: "twist",
-                message: format!("twist {rate:.2}°/mm at {s:.1} mm along the plate (limit {:.2}°/mm)", opts.max_twist_deg_per_mm),
+                message: format!(
+                    "twist {rate:.2}°/mm at {s:.1} mm along the plate (limit {:.2}°/mm)",
+                    opts.max_twist_deg_per_mm
+                ),
                 location: path[at_arc(&arc, s)],
                 arc_mm: Some(s),
                 hole: None,
@@ -327,19 +336,26 @@ pub fn run(
         if g < -opts.max_penetration_mm {
             warnings.push(Warning {
                 kind: "penetration",
-                message: format!("the plate lies {:.2} mm inside the bone (limit {:.2} mm)", -g, opts.max_penetration_mm),
+                message: format!(
+                    "the plate lies {:.2} mm inside the bone (limit {:.2} mm)",
+                    -g, opts.max_penetration_mm
+                ),
                 location: pts[k],
                 arc_mm: None,
                 hole: None,
             });
         }
     }
-    let worst_gap = gap.iter().zip(&inner).enumerate().filter(|(_, (_, &i))| i).max_by(|a, b| a.1 .0.total_cmp(b.1 .0));
+    let worst_gap =
+        gap.iter().zip(&inner).enumerate().filter(|(_, (_, &i))| i).max_by(|a, b| a.1 .0.total_cmp(b.1 .0));
     if let Some((k, (&g, _))) = worst_gap {
         if g > opts.max_gap_mm {
             warnings.push(Warning {
                 kind: "gap",
-                message: format!("the plate's inner face stands {g:.2} mm off the bone (limit {:.2} mm)", opts.max_gap_mm),
+                message: format!(
+                    "the plate's inner face stands {g:.2} mm off the bone (limit {:.2} mm)",
+                    opts.max_gap_mm
+                ),
                 location: pts[k],
                 arc_mm: None,
                 hole: None,

@@ -33,11 +33,14 @@ use crate::width::{half_widths, EndShape};
 use crate::PlateError;
 use jawcad_core::tol;
 use jawcad_core::{Isometry3, Point3, UnitQuaternion, Vector3};
-use nalgebra::Translation3;
 use jawcad_mesh::boolean::{difference_all, BooleanError, BooleanOptions, Operand};
 use jawcad_mesh::bvh::{Bvh, ClosestHit};
 use jawcad_mesh::TriMesh;
-use jawcad_spline::{interpolate_polyline_with, resample_polyline, smooth_polyline, InterpolateOptions, Resample, SmoothOptions};
+use jawcad_spline::{
+    interpolate_polyline_with, resample_polyline, smooth_polyline, InterpolateOptions, Resample,
+    SmoothOptions,
+};
+use nalgebra::Translation3;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -54,7 +57,10 @@ impl Bone {
     /// Builds the BVH of a bone mesh (mm, the mesh's own frame).
     pub fn new(mesh: TriMesh) -> Result<Bone, PlateError> {
         if mesh.n_triangles() == 0 {
-            return Err(PlateError::Geometry { stage: "bone", problem: "the bone mesh has no triangles".into() });
+            return Err(PlateError::Geometry {
+                stage: "bone",
+                problem: "the bone mesh has no triangles".into(),
+            });
         }
         let bvh = Bvh::build(&mesh);
         let vertex_normals = angle_weighted_vertex_normals(&mesh);
@@ -72,7 +78,8 @@ impl Bone {
         let segs: Vec<(Point3, Point3)> = polylines
             .iter()
             .flat_map(|l| {
-                let l: Vec<Point3> = l.iter().copied().filter(|p| p.coords.iter().all(|c| c.is_finite())).collect();
+                let l: Vec<Point3> =
+                    l.iter().copied().filter(|p| p.coords.iter().all(|c| c.is_finite())).collect();
                 if l.len() == 1 {
                     vec![(l[0], l[0])]
                 } else {
@@ -145,7 +152,11 @@ impl Bone {
         }
         let f = self.mesh.face_normal_scaled(h.triangle as usize);
         let lf = f.norm();
-        if lf > 0.0 { f / lf } else { Vector3::zeros() }
+        if lf > 0.0 {
+            f / lf
+        } else {
+            Vector3::zeros()
+        }
     }
 
     /// The bone mesh.
@@ -253,11 +264,19 @@ impl Timer {
 }
 
 /// The smoothed curve of one pick list: interpolation with q points per interval, then csaps smoothing.
-fn smooth_curve(points: &[Point3], params: &PlateParams, list: &str) -> Result<(Vec<Point3>, f64), PlateError> {
-    let err = |e: jawcad_spline::SplineError| PlateError::Points { list: list.to_string(), problem: e.to_string() };
+fn smooth_curve(
+    points: &[Point3],
+    params: &PlateParams,
+    list: &str,
+) -> Result<(Vec<Point3>, f64), PlateError> {
+    let err =
+        |e: jawcad_spline::SplineError| PlateError::Points { list: list.to_string(), problem: e.to_string() };
     let par = params.parametrisation;
-    let dense = interpolate_polyline_with(points, &InterpolateOptions { per_interval: params.points_per_interval, parametrisation: par })
-        .map_err(err)?;
+    let dense = interpolate_polyline_with(
+        points,
+        &InterpolateOptions { per_interval: params.points_per_interval, parametrisation: par },
+    )
+    .map_err(err)?;
     let opts = SmoothOptions { smooth: params.smoothing, parametrisation: par, ..Default::default() };
     let s = smooth_polyline(&dense, &opts).map_err(err)?;
     Ok((s.points, s.smooth))
@@ -328,7 +347,11 @@ fn extend_on_bone(bone: &Bone, p: &[Point3], before: f64, after: f64, step: f64)
                     let on = h.point + bone.normal_of(&h) * height;
                     let d = on - at;
                     let d = d - side * d.dot(&side);
-                    if d.norm() > 0.0 { at + d.normalize() * ds } else { q }
+                    if d.norm() > 0.0 {
+                        at + d.normalize() * ds
+                    } else {
+                        q
+                    }
                 }
                 None => q,
             };
@@ -363,11 +386,17 @@ fn point_at_arc(path: &[Point3], arc: &[f64], s: f64) -> Point3 {
 pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<PlateDesign, PlateError> {
     let mut tm = Timer { t: Instant::now(), steps: Vec::new() };
     if picks.c1.len() < 2 {
-        return Err(PlateError::Points { list: "c1".into(), problem: format!("{} points; at least 2 are needed", picks.c1.len()) });
+        return Err(PlateError::Points {
+            list: "c1".into(),
+            problem: format!("{} points; at least 2 are needed", picks.c1.len()),
+        });
     }
     if let Some(c2) = &picks.c2 {
         if c2.len() < 2 {
-            return Err(PlateError::Points { list: "c2".into(), problem: format!("{} points; at least 2 are needed", c2.len()) });
+            return Err(PlateError::Points {
+                list: "c2".into(),
+                problem: format!("{} points; at least 2 are needed", c2.len()),
+            });
         }
     }
     // 1. Snap the picks onto the bone.
@@ -375,7 +404,8 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
     let s2 = picks.c2.as_ref().map(|c2| snap_to_surface(&bone.mesh, &bone.bvh, c2));
     let sh = snap_to_surface(&bone.mesh, &bone.bvh, &picks.holes);
     let maxd = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
-    let snap_max = [maxd(&s1.distances_mm), s2.as_ref().map_or(0.0, |s| maxd(&s.distances_mm)), maxd(&sh.distances_mm)];
+    let snap_max =
+        [maxd(&s1.distances_mm), s2.as_ref().map_or(0.0, |s| maxd(&s.distances_mm)), maxd(&sh.distances_mm)];
     tm.lap("snap");
 
     // 2–3. Cubic spline through the picks, then the smoothing spline.
@@ -389,7 +419,10 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
     let arc_s = arc_lengths(&c1s);
     let len_s = *arc_s.last().unwrap_or(&0.0);
     if len_s <= spacing {
-        return Err(PlateError::Points { list: "c1".into(), problem: format!("the smoothed curve is {len_s:.3} mm long, no longer than one section spacing") });
+        return Err(PlateError::Points {
+            list: "c1".into(),
+            problem: format!("the smoothed curve is {len_s:.3} mm long, no longer than one section spacing"),
+        });
     }
     let mut holes: Vec<(f64, Option<usize>, Option<f64>)> = Vec::new(); // (arc on c1s, pick, offset)
     for (i, h) in sh.points.iter().enumerate() {
@@ -415,7 +448,10 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
     let path = resample_polyline(&c1x, Resample::StepMm(spacing))
         .map_err(|e| PlateError::Points { list: "c1".into(), problem: e.to_string() })?;
     if path.len() < 3 {
-        return Err(PlateError::Points { list: "c1".into(), problem: "the smoothed curve is shorter than three sections".into() });
+        return Err(PlateError::Points {
+            list: "c1".into(),
+            problem: "the smoothed curve is shorter than three sections".into(),
+        });
     }
     let arc = arc_lengths(&path);
     let length = *arc.last().unwrap_or(&0.0);
@@ -444,7 +480,13 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
     // 6. Half-widths: bosses around the holes, rounded disc ends (Eqs. 14–15, Fig. 6).
     let hole_centres_line: Vec<Point3> = holes.iter().map(|h| point_at_arc(&path, &arc, h.0)).collect();
     let tip = (0.1 * params.width_mm).max(2.0 * tol::MIN_OUTPUT_EDGE_MM);
-    let hw = half_widths(&path, &hole_centres_line, params.width_mm / 2.0, dboss, EndShape::Rounded { tip_half_width_mm: tip });
+    let hw = half_widths(
+        &path,
+        &hole_centres_line,
+        params.width_mm / 2.0,
+        dboss,
+        EndShape::Rounded { tip_half_width_mm: tip },
+    );
     tm.lap("holes");
 
     // 7. Offsets: centred (paper) or seated on the bone.
@@ -463,8 +505,10 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
     // 9. The closed swept surface.
     // Ring edges about 1.6 section spacings long: near-square side quads, about 20 k triangles for a
     // 10-hole, 80 mm plate at the default 0.25 mm spacing.
-    let (width_segments, thickness_segments) = segments_for_edge(params.width_mm, t, RING_EDGE_PER_SPACING * spacing);
-    let sweep_opts = SweepOptions { thickness_mm: t, width_segments, thickness_segments, offset_mm: offsets.clone() };
+    let (width_segments, thickness_segments) =
+        segments_for_edge(params.width_mm, t, RING_EDGE_PER_SPACING * spacing);
+    let sweep_opts =
+        SweepOptions { thickness_mm: t, width_segments, thickness_segments, offset_mm: offsets.clone() };
     let plate = sweep_plate(&frames, &hw, &sat.kept, &sweep_opts)?;
     let tris_before = plate.n_triangles();
     tm.lap("sweep");
@@ -479,7 +523,15 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
         let i = nearest_section(&arc, *s);
         // The hole's axis is the bone normal at the hole, turned to leave through the outer face.
         let outer = frames[i].thickness_dir * out;
-        let axis = if n.norm() > 0.0 { if n.dot(&outer) >= 0.0 { n } else { -n } } else { outer };
+        let axis = if n.norm() > 0.0 {
+            if n.dot(&outer) >= 0.0 {
+                n
+            } else {
+                -n
+            }
+        } else {
+            outer
+        };
         let place = hole_on_plate(&frames, &offsets, t, centre_line, axis)
             .map_err(|e| PlateError::Hole { hole: k + 1, problem: e.to_string() })?;
         let spec = CutterSpec {
@@ -508,11 +560,7 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
         });
     }
     tm.lap("cutters");
-    let mesh = if cutters.is_empty() {
-        plate
-    } else {
-        cut_holes(&plate, &mut cutters, &hole_reports)?
-    };
+    let mesh = if cutters.is_empty() { plate } else { cut_holes(&plate, &mut cutters, &hole_reports)? };
     tm.lap("boolean");
 
     // 11. Manufacturability checks and the gap map.
@@ -559,7 +607,9 @@ fn cut_holes(plate: &TriMesh, cutters: &mut [TriMesh], holes: &[HoleReport]) -> 
     loop {
         match difference_all(plate, cutters, &opts) {
             Ok(r) => return Ok(r.mesh),
-            Err(BooleanError::Degenerate { operand: Operand::Tool(i), .. }) if tries < DEGENERATE_RETRIES && i < cutters.len() => {
+            Err(BooleanError::Degenerate { operand: Operand::Tool(i), .. })
+                if tries < DEGENERATE_RETRIES && i < cutters.len() =>
+            {
                 tries += 1;
                 let h = &holes[i];
                 let angle = std::f64::consts::TAU / CUTTER_SEGMENTS as f64 * 0.37;
@@ -578,7 +628,10 @@ fn cut_holes(plate: &TriMesh, cutters: &mut [TriMesh], holes: &[HoleReport]) -> 
                     _ => None,
                 };
                 return Err(match hole {
-                    Some(i) => PlateError::Hole { hole: holes.get(i).map_or(i + 1, |h| h.index), problem: e.to_string() },
+                    Some(i) => PlateError::Hole {
+                        hole: holes.get(i).map_or(i + 1, |h| h.index),
+                        problem: e.to_string(),
+                    },
                     None => PlateError::Geometry { stage: "boolean", problem: e.to_string() },
                 });
             }
@@ -591,7 +644,13 @@ fn nearest_section(arc: &[f64], s: f64) -> usize {
         Ok(i) => i,
         Err(i) if i == 0 => 0,
         Err(i) if i >= arc.len() => arc.len() - 1,
-        Err(i) => if s - arc[i - 1] <= arc[i] - s { i - 1 } else { i },
+        Err(i) => {
+            if s - arc[i - 1] <= arc[i] - s {
+                i - 1
+            } else {
+                i
+            }
+        }
     }
 }
 
@@ -635,4 +694,3 @@ fn seat_offsets(bone: &Bone, frames: &[Frame], hw: &[f64], out: f64, t: f64, cle
         })
         .collect()
 }
-

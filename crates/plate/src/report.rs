@@ -8,8 +8,8 @@
 use crate::case::{load_points, OutputFormat, PlateParams, ResolvedCase};
 use crate::checks::{ChecksSummary, Warning};
 use crate::design::{design_plate, Bone, HoleReport, Picks, PlateDesign, BONE_MARGIN_MM};
-use jawcad_core::Point3;
 use crate::PlateError;
+use jawcad_core::Point3;
 use jawcad_core::Provenance;
 use jawcad_mesh::check::{check, CheckOptions};
 use jawcad_meshio::{write_mesh_to, MeshFormat, MeshIoError};
@@ -124,7 +124,8 @@ pub fn read_inputs(case: &ResolvedCase) -> Result<Inputs, PlateError> {
     let mut timings = Vec::new();
     let t = Instant::now();
     let bone_name = case.bone.display().to_string();
-    let bytes = std::fs::read(&case.bone).map_err(|source| MeshIoError::Io { file: bone_name.clone(), source })?;
+    let bytes =
+        std::fs::read(&case.bone).map_err(|source| MeshIoError::Io { file: bone_name.clone(), source })?;
     let mesh = jawcad_meshio::read_mesh_bytes(&bytes, &bone_name, MeshFormat::from_path(&case.bone))?;
     files.push((bone_name, bytes));
     timings.push(("read bone".to_string(), ms_since(t)));
@@ -155,10 +156,23 @@ pub fn read_inputs(case: &ResolvedCase) -> Result<Inputs, PlateError> {
 }
 
 /// Designs the plate of a resolved case, writes it to `output` (atomically) and returns the report.
-pub fn design_case(case: &ResolvedCase, output: &Path, opts: &RunOptions) -> Result<(PlateDesign, PlateReport), PlateError> {
+pub fn design_case(
+    case: &ResolvedCase,
+    output: &Path,
+    opts: &RunOptions,
+) -> Result<(PlateDesign, PlateReport), PlateError> {
     let t0 = opts.started.unwrap_or_else(Instant::now);
     let inp = read_inputs(case)?;
-    design_and_write(&inp.bone, &inp.picks, &case.params, case.output_format, output, &inp.files, t0, &inp.timings_ms)
+    design_and_write(
+        &inp.bone,
+        &inp.picks,
+        &case.params,
+        case.output_format,
+        output,
+        &inp.files,
+        t0,
+        &inp.timings_ms,
+    )
 }
 
 /// The interactive tier: the bone is read once and reused; writes `output` and returns the report.
@@ -174,10 +188,8 @@ pub fn design_and_write(
     read_timings_ms: &[(String, f64)],
 ) -> Result<(PlateDesign, PlateReport), PlateError> {
     let design = design_plate(bone, picks, params)?;
-    let mut prov = Provenance::new(
-        "plate design",
-        serde_json::json!({ "parameters": params, "picks": picks }),
-    );
+    let mut prov =
+        Provenance::new("plate design", serde_json::json!({ "parameters": params, "picks": picks }));
     for (name, bytes) in inputs {
         prov = prov.with_input(name, bytes);
     }
@@ -186,17 +198,18 @@ pub fn design_and_write(
     let t_c = Instant::now();
     let chk = check(&design.mesh, &CheckOptions::default());
     if !chk.is_valid_solid() {
-        return Err(PlateError::Geometry { stage: "output", problem: format!("the plate is not a valid solid: {}", chk.problems().join("; ")) });
+        return Err(PlateError::Geometry {
+            stage: "output",
+            problem: format!("the plate is not a valid solid: {}", chk.problems().join("; ")),
+        });
     }
     let check_ms = ms_since(t_c);
     let t_w = Instant::now();
     let name = output.display().to_string();
     let mut written = Vec::with_capacity(84 + 50 * design.mesh.n_triangles());
     write_mesh_to(&mut written, &design.mesh, mf, Some(&prov.one_line()))?;
-    jawcad_core::write_atomic(output, |w| w.write_all(&written)).map_err(|e| MeshIoError::Io {
-        file: name.clone(),
-        source: std::io::Error::other(e.to_string()),
-    })?;
+    jawcad_core::write_atomic(output, |w| w.write_all(&written))
+        .map_err(|e| MeshIoError::Io { file: name.clone(), source: std::io::Error::other(e.to_string()) })?;
     let write_ms = ms_since(t_w);
     let total_ms = ms_since(t0);
     let mut timings = read_timings_ms.to_vec();

@@ -95,7 +95,13 @@ pub fn angle_weighted_vertex_normals(mesh: &TriMesh) -> Vec<Vector3> {
         .triangles()
         .par_iter()
         .enumerate()
-        .map(|(t, _)| [corner_weighted_normal(mesh, t, 0), corner_weighted_normal(mesh, t, 1), corner_weighted_normal(mesh, t, 2)])
+        .map(|(t, _)| {
+            [
+                corner_weighted_normal(mesh, t, 0),
+                corner_weighted_normal(mesh, t, 1),
+                corner_weighted_normal(mesh, t, 2),
+            ]
+        })
         .collect();
     let mut n = vec![Vector3::zeros(); mesh.n_vertices()];
     for (tri, c) in mesh.triangles().iter().zip(&corners) {

@@ -6,9 +6,9 @@
 use jawcad_core::{Point3, Vector3};
 use jawcad_mesh::check::{check, CheckOptions};
 use jawcad_mesh::winding::WindingNumber;
+use jawcad_mesh::TriMesh;
 use jawcad_plate::case::{self, CaseOverrides, Placement, PlateParams, PointSource};
 use jawcad_plate::design::{design_plate, Bone, HoleReport, Picks, PlateDesign, BONE_MARGIN_MM};
-use jawcad_mesh::TriMesh;
 use jawcad_plate::report::read_inputs;
 use std::path::{Path, PathBuf};
 
@@ -18,7 +18,9 @@ fn repo() -> PathBuf {
 
 fn shared_case() -> Option<PathBuf> {
     let p = repo().join("../shared/cases/jaw_smooth_left_body");
-    if p.join("C1.mrk.json").exists() && repo().join("../shared/data/mandible/artisynth_dynjaw/jaw_smooth.obj").exists() {
+    if p.join("C1.mrk.json").exists()
+        && repo().join("../shared/data/mandible/artisynth_dynjaw/jaw_smooth.obj").exists()
+    {
         Some(p)
     } else {
         eprintln!("skipping: ../shared/cases/jaw_smooth_left_body or its bone mesh is absent");
@@ -37,7 +39,13 @@ fn hole_radius(w: &WindingNumber, h: &HoleReport, depth: f64, angle: f64, r_max:
     let c = h.centre - a * depth;
     let at = |r: f64| w.is_inside(&(c + dir * r));
     if std::env::var("DEBUG_HOLES").is_ok() {
-        eprintln!("hole {} depth {depth} angle {angle:.2}: at0 {} atmax {} tilt {}", h.index, at(0.0), at(r_max), h.tilt_deg);
+        eprintln!(
+            "hole {} depth {depth} angle {angle:.2}: at0 {} atmax {} tilt {}",
+            h.index,
+            at(0.0),
+            at(r_max),
+            h.tilt_deg
+        );
     }
     if at(0.0) || !at(r_max) {
         return None;
@@ -65,7 +73,8 @@ fn ring(w: &WindingNumber, h: &HoleReport, depth: f64, r_max: f64) -> (f64, Poin
     let mut c = Vector3::zeros();
     for k in 0..12 {
         let ang = k as f64 * std::f64::consts::TAU / 12.0;
-        let r = hole_radius(w, h, depth, ang, r_max).unwrap_or_else(|| panic!("hole {}: no material within {r_max} mm at depth {depth}", h.index));
+        let r = hole_radius(w, h, depth, ang, r_max)
+            .unwrap_or_else(|| panic!("hole {}: no material within {r_max} mm at depth {depth}", h.index));
         sum_r += r;
         c += (h.centre - a * depth + (u * ang.cos() + v * ang.sin()) * r).coords;
     }
@@ -93,7 +102,12 @@ fn assert_valid_plate(d: &PlateDesign, params: &PlateParams) {
             }
         }
         let p = d.mesh.triangle(wt);
-        let near = d.summary.holes.iter().map(|h| (h.index, (h.centre - p[0]).norm())).min_by(|a, b| a.1.total_cmp(&b.1));
+        let near = d
+            .summary
+            .holes
+            .iter()
+            .map(|h| (h.index, (h.centre - p[0]).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
         panic!("min angle {worst}° at triangle {wt} {:?}; nearest hole {:?}", p, near);
     }
     assert!(r.edge_length.min >= 1e-3, "min edge {} mm", r.edge_length.min);
@@ -107,13 +121,23 @@ fn assert_valid_plate(d: &PlateDesign, params: &PlateParams) {
         // Shaft, below the countersink.
         let z_shaft = cs.head_height_mm + 0.5 * (params.thickness_mm - cs.head_height_mm);
         let (r_shaft, c_shaft) = ring(&w, h, z_shaft, cs.shaft_diameter_mm / 2.0 + 0.6);
-        assert!((2.0 * r_shaft - cs.shaft_diameter_mm).abs() < 0.03, "hole {}: shaft Ø {:.4} mm", h.index, 2.0 * r_shaft);
+        assert!(
+            (2.0 * r_shaft - cs.shaft_diameter_mm).abs() < 0.03,
+            "hole {}: shaft Ø {:.4} mm",
+            h.index,
+            2.0 * r_shaft
+        );
         // Countersink, half way up the head.
         let z_head = 0.5 * cs.head_height_mm;
         let want = cs.shaft_diameter_mm + 2.0 * (cs.head_height_mm - z_head) * tan;
         let want = want.min(cs.head_diameter_mm);
         let (r_head, c_head) = ring(&w, h, z_head, want / 2.0 + 0.6);
-        assert!((2.0 * r_head - want).abs() < 0.03, "hole {}: countersink Ø {:.4} mm at depth {z_head}, expected {want:.4}", h.index, 2.0 * r_head);
+        assert!(
+            (2.0 * r_head - want).abs() < 0.03,
+            "hole {}: countersink Ø {:.4} mm at depth {z_head}, expected {want:.4}",
+            h.index,
+            2.0 * r_head
+        );
         // Axis: the centres of the two rings lie on the reported axis.
         let measured = (c_head - c_shaft).normalize();
         let angle = measured.dot(&h.axis).clamp(-1.0, 1.0).acos().to_degrees();
@@ -128,7 +152,8 @@ fn phantom_case() -> (TriMesh, Picks, PlateParams) {
     jawcad_meshio::write_mesh(&dir.path().join("mandible.stl"), &ph.mesh, &Default::default()).unwrap();
     let case_path = dir.path().join("case.toml");
     std::fs::copy(repo().join("cases/phantom_left_body/case.toml"), &case_path).unwrap();
-    let resolved = case::from_overrides(Some(case::load_case(&case_path).unwrap()), &CaseOverrides::default()).unwrap();
+    let resolved =
+        case::from_overrides(Some(case::load_case(&case_path).unwrap()), &CaseOverrides::default()).unwrap();
     let inp = read_inputs(&resolved).unwrap();
     (ph.mesh, inp.picks, resolved.params)
 }
