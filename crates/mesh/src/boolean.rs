@@ -29,11 +29,23 @@
 //!    intersection vertex (never an input vertex) along the seam, each operation bounded by
 //!    [`BooleanOptions::max_move_mm`] of surface displacement (plane distance for collapses,
 //!    volume over area for flips), under the link condition and without turning triangles over
-//!    (cf. Botsch & Kobbelt 2004's collapse/flip rules). The result is checked closed,
-//!    edge-manifold and consistently oriented before it is returned.
+//!    (cf. Botsch & Kobbelt 2004's collapse/flip rules). A needle whose short edge cannot go (it
+//!    ends at an input vertex) is removed by collapsing one of its longer edges instead, which
+//!    slides its seam vertex along the seam. The result is checked closed, edge-manifold and
+//!    consistently oriented before it is returned; the check visits only the edges with an end on
+//!    an intersected piece or a cleaned triangle, the others being input edges whose two triangles
+//!    fell in one patch (the argument is at `check_local`).
+//!
+//! **Parallel work** (2 cores and more; the output is byte-identical for any thread count): the
+//! plate's validation runs beside the tools' validation and BVH build, candidate pairs and
+//! retriangulation run per triangle (results collected in index order), and the two operands'
+//! classifications run at once and are concatenated in a fixed order.
 //!
 //! **Quality**: on the plate designer's input (short cutter facets crossing a plate of 0.45 mm
-//! triangles) every triangle of the result has an angle ≥ 1° and an edge ≥ 1 µm. Where a seam runs
+//! triangles) the clean-up aims for every triangle of the result to have an angle ≥ 1° and an
+//! edge ≥ 1 µm; on random placements of one countersunk cutter on the test plate about 1 % of the
+//! placements (25 of 2000) still keep one seam triangle under 1° (a cap whose flip would not improve it, or a
+//! needle whose collapses all break the link condition or move the surface over `max_move_mm`). Where a seam runs
 //! at a shallow angle along a long input edge, the input polygon itself has a wedge under 1° that no
 //! triangulation without moving the surface can avoid; the clean-up removes it only within
 //! `max_move_mm`, and [`BooleanReport::min_angle_deg`] says what was reached. Input triangles are
@@ -117,11 +129,12 @@ impl Default for BooleanOptions {
 /// Milliseconds spent in each stage.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct BooleanTimings {
-    /// Input validation (closed, manifold) and tool clustering.
+    /// Input validation (closed, manifold), tool clustering, and (overlapped with the plate's
+    /// validation) the tools' topology and BVH.
     pub validate_ms: f64,
     /// Unions of overlapping tools ([`difference_all`] only).
     pub tool_union_ms: f64,
-    /// BVH, candidate pairs and exact intersection segments.
+    /// Candidate pairs and exact intersection segments.
     pub intersect_ms: f64,
     /// Retriangulation of the intersected triangles.
     pub split_ms: f64,
@@ -248,11 +261,14 @@ pub fn boolean(
     opts: &BooleanOptions,
 ) -> Result<BooleanResult, BooleanError> {
     let t0 = Instant::now();
-    let ta = validate(a, Operand::A)?;
-    let tb = validate(b, Operand::B)?;
+    // The plate's topology, and b's topology and BVH, on the two cores at once.
+    let (ta, rb) =
+        rayon::join(|| validate(a, Operand::A), || validate(b, Operand::B).map(|t| (t, Bvh::build(b))));
+    let ta = ta?;
+    let (tb, bvh_b) = rb?;
     let mut timings = BooleanTimings { validate_ms: ms(t0), ..Default::default() };
     let tools = ToolMap { first_tri: vec![0], names: vec![Operand::B] };
-    let r = core(a, &ta, b, &tb, &tools, op, opts, &mut timings)?;
+    let r = core(a, &ta, b, &tb, bvh_b, &tools, op, opts, &mut timings)?;
     Ok(finish(r, timings, t0))
 }
 
@@ -264,10 +280,39 @@ pub fn difference_all(
     opts: &BooleanOptions,
 ) -> Result<BooleanResult, BooleanError> {
     let t0 = Instant::now();
-    let ta = validate(a, Operand::A)?;
-    let mut topos = Vec::with_capacity(tools.len());
-    for (i, t) in tools.iter().enumerate() {
-        topos.push(validate(t, Operand::Tool(i))?);
+    // The plate's validation runs on one core while the tools are validated, united and indexed on
+    // the other; errors are reported in the same order as a sequential run (plate first).
+    let (ta, rb) = rayon::join(|| validate(a, Operand::A), || prepare_tools(tools, opts));
+    let ta = ta?;
+    let prep = rb?;
+    let mut timings = BooleanTimings {
+        validate_ms: ms(t0) - prep.union_ms,
+        tool_union_ms: prep.union_ms,
+        ..Default::default()
+    };
+    let Some((b, tb, bvh_b)) = prep.b else {
+        let mesh = a.clone();
+        let report = quality_report(&mesh, 0, 0, 0, timings, t0);
+        return Ok(BooleanResult { mesh, report });
+    };
+    let r = core(a, &ta, &b, &tb, bvh_b, &prep.map, BooleanOp::Difference, opts, &mut timings)?;
+    Ok(finish(r, timings, t0))
+}
+
+/// The tools of [`difference_all`], validated, overlapping ones united, as one mesh of disjoint
+/// components with its topology and BVH (`None` when there are no tools).
+struct PreparedTools {
+    b: Option<(TriMesh, EdgeTopology, Bvh)>,
+    map: ToolMap,
+    union_ms: f64,
+}
+
+fn prepare_tools(tools: &[TriMesh], opts: &BooleanOptions) -> Result<PreparedTools, BooleanError> {
+    if tools.iter().any(|t| t.is_empty()) {
+        // The first bad tool, in order, names the error.
+        for (i, t) in tools.iter().enumerate() {
+            validate(t, Operand::Tool(i))?;
+        }
     }
     // Cluster tools whose boxes overlap (union–find over the sorted-by-x sweep).
     let boxes: Vec<Aabb> = tools.iter().map(|t| t.bounding_box().unwrap_or(Aabb::EMPTY)).collect();
@@ -294,7 +339,38 @@ pub fn difference_all(
         }
         clusters[cluster_of[r]].push(i);
     }
-    let mut timings = BooleanTimings { validate_ms: ms(t0), ..Default::default() };
+    // Tools that overlap no other need no topology of their own: they are validated all at once
+    // as one mesh of disjoint components (the per-tool check runs only to name a bad tool).
+    if clusters.iter().all(|c| c.len() == 1) {
+        let mut b = TriMesh::default();
+        let mut map = ToolMap { first_tri: Vec::new(), names: Vec::new() };
+        for c in &clusters {
+            map.first_tri.push(b.n_triangles() as u32);
+            map.names.push(Operand::Tool(c[0]));
+            b.append(&tools[c[0]]);
+        }
+        if b.is_empty() {
+            return Ok(PreparedTools { b: None, map, union_ms: 0.0 });
+        }
+        let (tb, bvh) = rayon::join(|| validate(&b, Operand::B), || Bvh::build(&b));
+        let Ok(tb) = tb else {
+            for (i, t) in tools.iter().enumerate() {
+                validate(t, Operand::Tool(i))?;
+            }
+            return Err(BooleanError::Inconsistent {
+                operand: Operand::B,
+                what: "the tools are valid one by one but not together".into(),
+            });
+        };
+        return Ok(PreparedTools { b: Some((b, tb, bvh)), map, union_ms: 0.0 });
+    }
+    let topos: Vec<Result<EdgeTopology, BooleanError>> =
+        tools.par_iter().enumerate().map(|(i, t)| validate(t, Operand::Tool(i))).collect();
+    let mut topos_ok = Vec::with_capacity(tools.len());
+    for t in topos {
+        topos_ok.push(t?);
+    }
+    let topos = topos_ok;
     let t1 = Instant::now();
     // Overlapping tools are united one after another; the error names the tool being added.
     let mut united: Vec<(TriMesh, Operand)> = Vec::with_capacity(clusters.len());
@@ -304,35 +380,33 @@ pub fn difference_all(
             let ta2 = validate(&acc, Operand::Tool(c[0]))?;
             let tm = ToolMap { first_tri: vec![0], names: vec![Operand::Tool(j)] };
             let mut tt = BooleanTimings::default();
-            let r = core(&acc, &ta2, &tools[j], &topos[j], &tm, BooleanOp::Union, opts, &mut tt).map_err(
-                |e| match e {
+            let bvh_j = Bvh::build(&tools[j]);
+            let r = core(&acc, &ta2, &tools[j], &topos[j], bvh_j, &tm, BooleanOp::Union, opts, &mut tt)
+                .map_err(|e| match e {
                     BooleanError::Degenerate { a_triangle, b_triangle, what, .. } => {
                         BooleanError::Degenerate { operand: Operand::Tool(j), a_triangle, b_triangle, what }
                     }
                     other => other,
-                },
-            )?;
+                })?;
             acc = r.mesh;
         }
         united.push((acc, Operand::Tool(c[0])));
     }
     // All clusters as one mesh of disjoint components.
     let mut b = TriMesh::default();
-    let mut tm = ToolMap { first_tri: Vec::new(), names: Vec::new() };
+    let mut map = ToolMap { first_tri: Vec::new(), names: Vec::new() };
     for (m, name) in &united {
-        tm.first_tri.push(b.n_triangles() as u32);
-        tm.names.push(*name);
+        map.first_tri.push(b.n_triangles() as u32);
+        map.names.push(*name);
         b.append(m);
     }
-    timings.tool_union_ms = ms(t1);
+    let union_ms = ms(t1);
     if b.is_empty() {
-        let mesh = a.clone();
-        let report = quality_report(&mesh, 0, 0, 0, timings, t0);
-        return Ok(BooleanResult { mesh, report });
+        return Ok(PreparedTools { b: None, map, union_ms });
     }
     let tb = EdgeTopology::new(&b);
-    let r = core(a, &ta, &b, &tb, &tm, BooleanOp::Difference, opts, &mut timings)?;
-    Ok(finish(r, timings, t0))
+    let bvh = Bvh::build(&b);
+    Ok(PreparedTools { b: Some((b, tb, bvh)), map, union_ms })
 }
 
 fn ms(t: Instant) -> f64 {
@@ -374,14 +448,15 @@ fn quality_report(
 
 /// Smallest interior angle (degrees) and shortest edge (mm) over all triangles.
 pub fn min_angle_edge(mesh: &TriMesh) -> (f64, f64) {
-    let mut smin = f64::INFINITY;
-    let mut emin = f64::INFINITY;
-    for t in 0..mesh.n_triangles() {
-        let p = mesh.triangle(t);
-        let (s, e) = tri_quality(&p[0], &p[1], &p[2]);
-        smin = smin.min(s);
-        emin = emin.min(e);
-    }
+    // Minima are order-independent, so the parallel reduction gives the sequential answer.
+    let (smin, emin) = (0..mesh.n_triangles())
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|t| {
+            let p = mesh.triangle(t);
+            tri_quality(&p[0], &p[1], &p[2])
+        })
+        .reduce(|| (f64::INFINITY, f64::INFINITY), |x, y| (x.0.min(y.0), x.1.min(y.1)));
     (sin_to_deg(smin), emin)
 }
 
@@ -672,13 +747,13 @@ fn core(
     topo_a: &EdgeTopology,
     b: &TriMesh,
     topo_b: &EdgeTopology,
+    bvh_b: Bvh,
     tools: &ToolMap,
     op: BooleanOp,
     opts: &BooleanOptions,
     timings: &mut BooleanTimings,
 ) -> Result<CoreOut, BooleanError> {
     let t_int = Instant::now();
-    let bvh_b = Bvh::build(b);
     let tri_a = a.triangles();
     let tri_b = b.triangles();
     let ea = topo_a.triangle_edges();
@@ -747,10 +822,25 @@ fn core(
         }
     }
     // Number the symbolic points.
-    let mut keys: Vec<Key> = segs.iter().flat_map(|s| s.k).collect();
-    keys.par_sort_unstable();
-    keys.dedup();
-    let key_index = |k: &Key| keys.binary_search(k).unwrap_or(0) as u32;
+    // Sorted packed keys with their (segment, end) slot; one linear pass numbers them, so no
+    // segment end has to search for its point.
+    let pack = |k: &Key| ((k.side as u128) << 64) | ((k.edge as u128) << 32) | k.face as u128;
+    let mut kk: Vec<(u128, u32)> = segs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, s)| [(pack(&s.k[0]), 2 * i as u32), (pack(&s.k[1]), 2 * i as u32 + 1)])
+        .collect();
+    kk.par_sort_unstable();
+    let mut keys: Vec<Key> = Vec::with_capacity(kk.len() / 2 + 1);
+    let mut seg_key = vec![0u32; kk.len()];
+    let mut last = None;
+    for &(k, slot) in &kk {
+        if last != Some(k) {
+            last = Some(k);
+            keys.push(Key { side: (k >> 64) as u8, edge: (k >> 32) as u32, face: k as u32 });
+        }
+        seg_key[slot as usize] = keys.len() as u32 - 1;
+    }
     let na = a.n_vertices() as u32;
     let nb = b.n_vertices() as u32;
     let base = na + nb;
@@ -816,32 +906,34 @@ fn core(
     };
     let splits: Vec<Result<Split, String>> = jobs
         .par_iter()
-        .map(|&(side, t, s, e)| {
-            let (m, topo, ord, off) =
-                if side == 0 { (a, topo_a, &all_order, 0) } else { (b, topo_b, &order_b, na) };
-            let other = if side == 0 { b } else { a };
-            let tri = m.triangles()[t as usize];
-            let edges = topo.triangle_edges()[t as usize];
-            let corners = m.triangle(t as usize);
-            let segl: Vec<(Key, Key, u32)> = ord[s as usize..e as usize]
-                .iter()
-                .map(|&i| {
+        .map_init(
+            || (SplitScratch::default(), Vec::new()),
+            |(sc, segl): &mut (SplitScratch, Vec<SegRef>), &(side, t, s, e)| {
+                let (m, topo, ord, off) =
+                    if side == 0 { (a, topo_a, &all_order, 0) } else { (b, topo_b, &order_b, na) };
+                let other = if side == 0 { b } else { a };
+                let tri = m.triangles()[t as usize];
+                let edges = topo.triangle_edges()[t as usize];
+                let corners = m.triangle(t as usize);
+                segl.clear();
+                segl.extend(ord[s as usize..e as usize].iter().map(|&i| {
                     let sg = &segs[i as usize];
-                    (sg.k[0], sg.k[1], if side == 0 { sg.tb } else { sg.ta })
-                })
-                .collect();
-            split_triangle(
-                side,
-                [tri[0] + off, tri[1] + off, tri[2] + off],
-                &corners,
-                &edges,
-                &segl,
-                &|k: &Key| key_index(k),
-                &pts,
-                base,
-                other,
-            )
-        })
+                    let ki = [seg_key[2 * i as usize], seg_key[2 * i as usize + 1]];
+                    (sg.k, ki, if side == 0 { sg.tb } else { sg.ta })
+                }));
+                split_triangle(
+                    side,
+                    [tri[0] + off, tri[1] + off, tri[2] + off],
+                    &corners,
+                    &edges,
+                    segl,
+                    &pts,
+                    base,
+                    other,
+                    sc,
+                )
+            },
+        )
         .collect();
     let mut split_of: Vec<Split> = Vec::with_capacity(splits.len());
     for (j, r) in splits.into_iter().enumerate() {
@@ -860,13 +952,15 @@ fn core(
 
     // Classification: union–find over untouched triangles and pieces, per side.
     let t_cls = Instant::now();
-    let mut out_tris: Vec<[u32; 3]> = Vec::new();
-    let mut wn_a: Option<WindingNumber> = None;
-    // Built only if a patch never meets the other mesh (b's from the BVH already at hand).
-    let mut wn_b: Option<WindingNumber> = None;
-    let mut bvh_b = Some(bvh_b);
+    // b's BVH, for the winding number of a patch of a that never meets b (side 0 only).
+    let bvh_cell = std::sync::Mutex::new(Some(bvh_b));
     let bbox_a = a.bounding_box().unwrap_or(Aabb::EMPTY);
-    for side in 0..2u8 {
+    // One side's kept untouched triangles and kept piece triangles; the two sides run at once.
+    let classify_side = |side: u8| -> Result<KeptTriangles, BooleanError> {
+        let mut out_tris: Vec<[u32; 3]> = Vec::new();
+        let mut piece_out: Vec<[u32; 3]> = Vec::new();
+        // Built only if a patch never meets the other mesh (b's from the BVH already at hand).
+        let mut wn: Option<WindingNumber> = None;
         let (m, topo, jobs_range, off, other) = if side == 0 {
             (a, topo_a, 0..by_a.len(), 0u32, b)
         } else {
@@ -968,13 +1062,14 @@ fn core(
                     let v = if !obox.contains_point(&p) {
                         false
                     } else if side == 0 {
-                        let wn = wn_b.get_or_insert_with(|| match bvh_b.take() {
+                        let bv = bvh_cell.lock().ok().and_then(|mut g| g.take());
+                        let wn = wn.get_or_insert_with(|| match bv {
                             Some(bv) => WindingNumber::from_bvh(bv, &WindingOptions::default()),
                             None => WindingNumber::new(other),
                         });
                         wn.is_inside(&p)
                     } else {
-                        wn_a.get_or_insert_with(|| WindingNumber::new(other)).is_inside(&p)
+                        wn.get_or_insert_with(|| WindingNumber::new(other)).is_inside(&p)
                     };
                     inside_root[r] = v as i8;
                     v
@@ -991,12 +1086,26 @@ fn core(
                 let r = uf.find(piece_base[k] + pi);
                 if (inside_root[r] == 1) == keep_inside {
                     for tr in &piece.tris {
-                        out_tris.push(if flip { [tr[0], tr[2], tr[1]] } else { *tr });
+                        piece_out.push(if flip { [tr[0], tr[2], tr[1]] } else { *tr });
                     }
                 }
             }
         }
+        Ok((out_tris, piece_out))
+    };
+    let (r0, r1) = rayon::join(|| classify_side(0), || classify_side(1));
+    let (u0, p0) = r0?;
+    let (u1, p1) = r1?;
+    // Vertices of the output pieces (see [`check_local`]).
+    let mut marked = vec![false; (na + nb) as usize + pts.len()];
+    for &v in p0.iter().chain(&p1).flatten() {
+        marked[v as usize] = true;
     }
+    let mut out_tris: Vec<[u32; 3]> = Vec::with_capacity(u0.len() + p0.len() + u1.len() + p1.len());
+    out_tris.extend_from_slice(&u0);
+    out_tris.extend_from_slice(&p0);
+    out_tris.extend_from_slice(&u1);
+    out_tris.extend_from_slice(&p1);
     timings.classify_ms += ms(t_cls);
 
     let t_asm = Instant::now();
@@ -1011,14 +1120,18 @@ fn core(
     let map = mesh.remove_unreferenced_vertices();
     // Input vertices keep their relative order and come first.
     let n_fixed = map[..base as usize].iter().filter(|&&m| m != u32::MAX).count();
+    let mut marks = vec![false; mesh.n_vertices()];
+    for (old, &new) in map.iter().enumerate() {
+        if new != u32::MAX {
+            marks[new as usize] = marked[old];
+        }
+    }
     timings.assemble_ms += ms(t_asm);
     let t_cl = Instant::now();
-    let cleaned = if opts.cleanup { cleanup(&mut mesh, n_fixed, opts) } else { 0 };
+    let cleaned = if opts.cleanup { cleanup(&mut mesh, &mut marks, n_fixed, opts) } else { 0 };
     timings.cleanup_ms += ms(t_cl);
     let t_chk = Instant::now();
-    let topo = EdgeTopology::new(&mesh);
-    let bad = (0..topo.n_edges()).filter(|&e| topo.face_count(e) != 2 || topo.is_inconsistent(e)).count()
-        + topo.index_degenerate_triangles();
+    let bad = check_local(&mesh, &marks);
     timings.check_ms += ms(t_chk);
     if bad > 0 {
         let operand = segs.first().map(|s| tools.name(s.tb).0).unwrap_or(Operand::B);
@@ -1029,6 +1142,85 @@ fn core(
     }
     let intersected = by_a.len() + by_b.len();
     Ok(CoreOut { mesh, intersected, segments: segs.len(), cleaned })
+}
+
+/// The result's closed / edge-manifold / orientation check, restricted to where it can fail.
+/// `marked`: every vertex of every output piece of a split triangle and of every triangle the
+/// clean-up changed. Returns the number of bad half-edges and repeated-index triangles (0 exactly
+/// when the full check of every edge would find none).
+///
+/// Equivalence with the full check: an edge with no marked endpoint belongs only to output
+/// triangles that are unchanged input triangles (a piece or a changed triangle has all its
+/// vertices marked). Two input triangles across an unsplit edge share a union–find patch, so
+/// both are kept (with the same orientation flip) or both dropped, and no third output triangle
+/// has that edge (it would be a piece or a changed triangle, whose vertices are marked). So such an
+/// edge is as good as in the valid input. Every edge with a marked endpoint has all its output
+/// triangles among those with a marked vertex, which are all checked here: the edge must be used
+/// exactly once in each direction.
+fn check_local(mesh: &TriMesh, marked: &[bool]) -> usize {
+    // Every checked half-edge is filed under one endpoint (the smaller marked one), so both
+    // half-edges of an edge land in the same small bucket: a counting sort, no global sort.
+    let anchor = |u: u32, v: u32| -> u32 {
+        match (marked[u as usize], marked[v as usize]) {
+            (true, true) => u.min(v),
+            (true, false) => u,
+            _ => v,
+        }
+    };
+    let nv = mesh.n_vertices();
+    let mut start = vec![0u32; nv + 1];
+    let mut bad = 0usize;
+    let tris = mesh.triangles();
+    let checked = |t: &[u32; 3]| marked[t[0] as usize] || marked[t[1] as usize] || marked[t[2] as usize];
+    for t in tris {
+        if !checked(t) {
+            continue;
+        }
+        if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
+            bad += 1;
+            continue;
+        }
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            if marked[u as usize] || marked[v as usize] {
+                start[anchor(u, v) as usize + 1] += 1;
+            }
+        }
+    }
+    for i in 0..nv {
+        start[i + 1] += start[i];
+    }
+    // (other end, whether the half-edge leaves the anchor).
+    let mut entries = vec![(0u32, false); start[nv] as usize];
+    let mut fill = start.clone();
+    for t in tris {
+        if !checked(t) || t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
+            continue;
+        }
+        for k in 0..3 {
+            let (u, v) = (t[k], t[(k + 1) % 3]);
+            if marked[u as usize] || marked[v as usize] {
+                let x = anchor(u, v);
+                let e = if x == u { (v, true) } else { (u, false) };
+                entries[fill[x as usize] as usize] = e;
+                fill[x as usize] += 1;
+            }
+        }
+    }
+    // Each edge: exactly one half-edge each way.
+    for x in 0..nv {
+        let b = &entries[start[x] as usize..start[x + 1] as usize];
+        for (i, &(w, out)) in b.iter().enumerate() {
+            let same = b.iter().filter(|&&(w2, o2)| w2 == w && o2 == out).count();
+            let rev = b.iter().filter(|&&(w2, o2)| w2 == w && o2 != out).count();
+            if same != 1 || rev != 1 {
+                // Count each bad half-edge once.
+                let first = b[..i].iter().all(|&(w2, o2)| !(w2 == w && o2 == out));
+                bad += first as usize;
+            }
+        }
+    }
+    bad
 }
 
 trait ContainsPoint {
@@ -1067,37 +1259,62 @@ fn projector(n: &Vector3) -> impl Fn(&Point3) -> [f64; 2] {
     }
 }
 
-/// Splits one triangle along its intersection segments. `segl`: (key, key, other face).
+/// A segment as [`split_triangle`] sees it: its two keys, their point numbers, the other face.
+type SegRef = ([Key; 2], [u32; 2], u32);
+
+/// One side's kept untouched triangles and kept piece triangles (output ids, oriented).
+type KeptTriangles = (Vec<[u32; 3]>, Vec<[u32; 3]>);
+
+/// Working memory of [`split_triangle`], reused from one triangle to the next of a thread.
+#[derive(Default)]
+struct SplitScratch {
+    lv: Vec<LVert>,
+    pos3: Vec<Point3>,
+    local: Vec<(u32, usize)>,
+    nbr: Vec<[(usize, u32); 2]>,
+    seg_local: Vec<(usize, usize, u32)>,
+    edge_pts: [Vec<(f64, usize)>; 3],
+    visited: Vec<bool>,
+    tris_local: Vec<[usize; 3]>,
+    ring: Vec<usize>,
+}
+
+/// Splits one triangle along its intersection segments. `segl`: (the two keys, their point
+/// numbers, the other face).
 #[allow(clippy::too_many_arguments)]
 fn split_triangle(
     side: u8,
     ids: [u32; 3],
     corners: &[Point3; 3],
     edges: &[u32; 3],
-    segl: &[(Key, Key, u32)],
-    key_index: &dyn Fn(&Key) -> u32,
+    segl: &[SegRef],
     pts: &[(Point3, f64)],
     base: u32,
     other: &TriMesh,
+    sc: &mut SplitScratch,
 ) -> Result<Split, String> {
     let n = (corners[1] - corners[0]).cross(&(corners[2] - corners[0]));
     let proj = projector(&n);
-    let mut lv: Vec<LVert> = Vec::with_capacity(3 + 2 * segl.len());
-    let mut pos3: Vec<Point3> = Vec::with_capacity(3 + 2 * segl.len());
+    let SplitScratch { lv, pos3, local, nbr, seg_local, edge_pts, visited, tris_local, ring } = sc;
+    lv.clear();
+    pos3.clear();
+    local.clear();
+    nbr.clear();
+    nbr.resize(3, [(usize::MAX, 0); 2]);
+    seg_local.clear();
+    for ep in edge_pts.iter_mut() {
+        ep.clear();
+    }
     for k in 0..3 {
         lv.push(LVert { id: ids[k], xy: proj(&corners[k]), on: (1 << k) | (1 << ((k + 2) % 3)) });
         pos3.push(corners[k]);
     }
     // Local vertices of the segments' points.
     // Output id → local index (a short list: a linear search beats hashing here).
-    let mut local: Vec<(u32, usize)> = Vec::with_capacity(2 * segl.len());
-    let mut nbr: Vec<[(usize, u32); 2]> = vec![[(usize::MAX, 0); 2]; 3];
-    let mut seg_local: Vec<(usize, usize, u32)> = Vec::with_capacity(segl.len());
-    let mut edge_pts: [Vec<(f64, usize)>; 3] = [Vec::new(), Vec::new(), Vec::new()];
-    for &(k0, k1, f) in segl {
+    for &(kp, kis, f) in segl {
         let mut ends = [0usize; 2];
-        for (e, k) in [k0, k1].iter().enumerate() {
-            let ki = key_index(k);
+        for (e, k) in kp.iter().enumerate() {
+            let ki = kis[e];
             let id = base + ki;
             let found = local.iter().find(|x| x.0 == id).map(|x| x.1);
             let li = found.unwrap_or_else(|| {
@@ -1155,7 +1372,8 @@ fn split_triangle(
         }
     }
     let mut polys: Vec<Vec<usize>> = vec![boundary];
-    let mut visited = vec![false; lv.len()];
+    visited.clear();
+    visited.resize(lv.len(), false);
     // Chains from boundary point to boundary point.
     for start in 3..lv.len() {
         if lv[start].on == 0 || visited[start] {
@@ -1231,20 +1449,20 @@ fn split_triangle(
                 return Err("a loop does not close".into());
             }
         }
-        if signed_area(&lp, &lv) < 0.0 {
+        if signed_area(&lp, lv) < 0.0 {
             lp.reverse();
         }
         loops.push(lp);
     }
-    loops.sort_by(|x, y| signed_area(y, &lv).total_cmp(&signed_area(x, &lv)));
+    loops.sort_by(|x, y| signed_area(y, lv).total_cmp(&signed_area(x, lv)));
     for lp in loops {
         let probe = lv[lp[0]].xy;
         // Innermost containing piece: the smallest-area polygon containing the probe.
         let mut host = usize::MAX;
         let mut host_area = f64::INFINITY;
         for (pi, pl) in polys.iter().enumerate() {
-            if point_in_polygon(&probe, pl, &lv) {
-                let ar = signed_area(pl, &lv).abs();
+            if point_in_polygon(&probe, pl, lv) {
+                let ar = signed_area(pl, lv).abs();
                 if ar < host_area {
                     host = pi;
                     host_area = ar;
@@ -1256,7 +1474,7 @@ fn split_triangle(
         }
         let pl = std::mem::take(&mut polys[host]);
         let mut hole: Vec<usize> = lp.iter().rev().copied().collect(); // clockwise
-        let Some((hi, pj)) = find_bridge(&hole, &pl, &lv, &polys) else {
+        let Some((hi, pj)) = find_bridge(&hole, &pl, lv, &polys) else {
             return Err("no bridge from a loop to its piece".into());
         };
         hole.rotate_left(hi);
@@ -1275,9 +1493,9 @@ fn split_triangle(
     let nt = n.normalize();
     let mut pieces = Vec::with_capacity(polys.len());
     for pl in &polys {
-        let mut tris_local: Vec<[usize; 3]> = Vec::with_capacity(pl.len());
-        ear_clip(pl, &lv, &mut tris_local);
-        flip_improve(&mut tris_local, &pos3, &|u, v| seg_face(u, v).is_some() || is_sub_edge(&lv, u, v));
+        tris_local.clear();
+        ear_clip(pl, lv, ring, tris_local);
+        flip_improve(tris_local, pos3, &|u, v| seg_face(u, v).is_some() || is_sub_edge(lv, u, v));
         let mut seed = 0.0f64;
         let mut sub = Vec::new();
         let m = pl.len();
@@ -1401,8 +1619,9 @@ fn in_cone(a: &[f64; 2], b: &[f64; 2], c: &[f64; 2], p: &[f64; 2]) -> bool {
 /// Ear clipping of a (weakly) simple counter-clockwise polygon; each step takes the valid ear whose
 /// smallest angle is largest. Falls back to the most convex corner if numerical trouble leaves no
 /// valid ear (topology stays valid either way).
-fn ear_clip(pl: &[usize], lv: &[LVert], out: &mut Vec<[usize; 3]>) {
-    let mut ring: Vec<usize> = pl.to_vec();
+fn ear_clip(pl: &[usize], lv: &[LVert], ring: &mut Vec<usize>, out: &mut Vec<[usize; 3]>) {
+    ring.clear();
+    ring.extend_from_slice(pl);
     while ring.len() > 3 {
         let m = ring.len();
         let mut best = usize::MAX;
@@ -1518,7 +1737,7 @@ fn flip_improve(tris: &mut [[usize; 3]], pos: &[Point3], fixed: &dyn Fn(usize, u
 /// far more); needles (a short edge) by collapsing the short edge onto one end, moving only an
 /// intersection vertex, by at most `max_move_mm`, under the link condition and without turning any
 /// triangle over. Returns the number of operations.
-fn cleanup(mesh: &mut TriMesh, n_fixed: usize, opts: &BooleanOptions) -> usize {
+fn cleanup(mesh: &mut TriMesh, marked: &mut Vec<bool>, n_fixed: usize, opts: &BooleanOptions) -> usize {
     let (mut pos, mut tris) = std::mem::take(mesh).into_parts();
     let nv = pos.len();
     let sin_min = opts.min_angle_deg.to_radians().sin();
@@ -1568,8 +1787,12 @@ fn cleanup(mesh: &mut TriMesh, n_fixed: usize, opts: &BooleanOptions) -> usize {
     }
     const DEAD: [u32; 3] = [u32::MAX; 3];
     let mut ops = 0usize;
+    // Vertices whose fans hold a triangle changed in this pass: a triangle's quality changes only
+    // when its corners change, so only these fans need re-examining.
+    let mut touched: Vec<u32> = Vec::new();
     for _pass in 0..6 {
         let mut next: Vec<u32> = Vec::new();
+        touched.clear();
         for &t in &cands {
             let tr = tris[t as usize];
             if tr == DEAD || !bad(&tr, &pos) {
@@ -1585,9 +1808,46 @@ fn cleanup(mesh: &mut TriMesh, n_fixed: usize, opts: &BooleanOptions) -> usize {
             let big = 180.0 - big;
             // Caps are flipped first, needles collapsed first; either falls back on the other.
             let cap = big > 120.0 && l[s] >= opts.min_edge_mm;
-            let mut done = cap && try_flip(&mut tris, &mut vt, &pos, &need, t, g, opts);
-            done = done || try_collapse(&mut tris, &mut vt, &mut pos, &need, t, s, n_fixed, opts);
-            done = done || (!cap && try_flip(&mut tris, &mut vt, &pos, &need, t, g, opts));
+            let mut done = cap && try_flip(&mut tris, &mut vt, &pos, &need, marked, &mut touched, t, g, opts);
+            done = done
+                || try_collapse(
+                    &mut tris,
+                    &mut vt,
+                    &mut pos,
+                    &need,
+                    marked,
+                    &mut touched,
+                    t,
+                    s,
+                    n_fixed,
+                    opts,
+                );
+            done =
+                done || (!cap && try_flip(&mut tris, &mut vt, &pos, &need, marked, &mut touched, t, g, opts));
+            // Last resort: collapse one of the two longer edges (shorter first). A needle whose short
+            // edge ends at an input vertex, with the seam along its long edges, is removed by
+            // sliding its seam vertex along the seam (the plate designer's countersink rims).
+            if !done {
+                let mut rest: Vec<usize> = (0..3).filter(|&k| k != s).collect();
+                rest.sort_by(|&i, &j| l[i].total_cmp(&l[j]).then(i.cmp(&j)));
+                for k in rest {
+                    if try_collapse(
+                        &mut tris,
+                        &mut vt,
+                        &mut pos,
+                        &need,
+                        marked,
+                        &mut touched,
+                        t,
+                        k,
+                        n_fixed,
+                        opts,
+                    ) {
+                        done = true;
+                        break;
+                    }
+                }
+            }
             if done {
                 ops += 1;
             }
@@ -1601,8 +1861,10 @@ fn cleanup(mesh: &mut TriMesh, n_fixed: usize, opts: &BooleanOptions) -> usize {
                 again.push(t);
             }
         }
-        for fan in &vt {
-            for &t in fan {
+        touched.sort_unstable();
+        touched.dedup();
+        for &x in &touched {
+            for &t in &vt[x as usize] {
                 let tr = tris[t as usize];
                 if tr != DEAD && tr.iter().any(|&x| x as usize >= n_fixed) && bad(&tr, &pos) {
                     again.push(t);
@@ -1618,7 +1880,14 @@ fn cleanup(mesh: &mut TriMesh, n_fixed: usize, opts: &BooleanOptions) -> usize {
     }
     tris.retain(|t| *t != DEAD);
     let mut m = TriMesh::from_parts_trusted(pos, tris);
-    m.remove_unreferenced_vertices();
+    let map = m.remove_unreferenced_vertices();
+    let mut marks = vec![false; m.n_vertices()];
+    for (old, &new) in map.iter().enumerate() {
+        if new != u32::MAX {
+            marks[new as usize] = marked[old];
+        }
+    }
+    *marked = marks;
     *mesh = m;
     ops
 }
@@ -1638,6 +1907,8 @@ fn try_flip(
     vt: &mut [Vec<u32>],
     pos: &[Point3],
     complete: &[bool],
+    marked: &mut [bool],
+    touched: &mut Vec<u32>,
     t: u32,
     k: usize,
     opts: &BooleanOptions,
@@ -1693,6 +1964,10 @@ fn try_flip(
     }
     tris[t as usize] = n1;
     tris[t2 as usize] = n2;
+    for x in [u, v, p, w] {
+        marked[x as usize] = true;
+        touched.push(x);
+    }
     // u loses t2, v loses t, p gains t2, w gains t.
     vt[u as usize].retain(|&x| x != t2);
     vt[v as usize].retain(|&x| x != t);
@@ -1709,6 +1984,8 @@ fn try_collapse(
     vt: &mut [Vec<u32>],
     pos: &mut [Point3],
     complete: &[bool],
+    marked: &mut [bool],
+    touched: &mut Vec<u32>,
     t: u32,
     k: usize,
     n_fixed: usize,
@@ -1740,6 +2017,10 @@ fn try_collapse(
             let fan: Vec<u32> = vt[u as usize].clone();
             for &x in &fan {
                 let o = &mut tris[x as usize];
+                for &y in o.iter() {
+                    marked[y as usize] = true;
+                    touched.push(y);
+                }
                 if o.contains(&v) {
                     for &y in o.iter() {
                         if y != u && y != v {
