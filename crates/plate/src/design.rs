@@ -228,6 +228,9 @@ pub struct DesignSummary {
     pub triangles_before_holes: usize,
     /// Holes, in order along C1.
     pub holes: Vec<HoleReport>,
+    /// Times the boolean was run again with a cutter turned about its axis (a degenerate configuration
+    /// or a seam sliver), usually 0.
+    pub boolean_retries: usize,
     /// Manufacturability warnings, each with its location.
     pub warnings: Vec<Warning>,
     /// Figures of the checks (bend radius, twist, gaps).
@@ -560,7 +563,8 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
         });
     }
     tm.lap("cutters");
-    let mesh = if cutters.is_empty() { plate } else { cut_holes(&plate, &mut cutters, &hole_reports)? };
+    let (mesh, boolean_retries) =
+        if cutters.is_empty() { (plate, 0) } else { cut_holes(&plate, &mut cutters, &hole_reports)? };
     tm.lap("boolean");
 
     // 11. Manufacturability checks and the gap map.
@@ -577,6 +581,7 @@ pub fn design_plate(bone: &Bone, picks: &Picks, params: &PlateParams) -> Result<
         rectangle_pairs_tested: sat.pairs_tested,
         triangles_before_holes: tris_before,
         holes: hole_reports,
+        boolean_retries,
         warnings: chk.warnings,
         checks: chk.summary,
         timings_ms: tm.steps,
@@ -596,28 +601,28 @@ const RING_EDGE_PER_SPACING: f64 = 1.6;
 /// How often a hole whose cutter meets the plate in a degenerate configuration is retried, each time
 /// with the cutter turned about its own axis by a further fraction of a segment (which moves no
 /// dimension of the hole).
-const DEGENERATE_RETRIES: usize = 3;
+const DEGENERATE_RETRIES: usize = 8;
 
 /// The batched boolean `plate − ∪ cutters`. A degenerate configuration (the exact predicates found a
-/// cutter vertex exactly on a plate face, or coplanar faces) is resolved by turning that cutter about
-/// its own axis by a fraction of a segment and trying again; any other failure names the hole.
-fn cut_holes(plate: &TriMesh, cutters: &mut [TriMesh], holes: &[HoleReport]) -> Result<TriMesh, PlateError> {
+/// cutter vertex exactly on a plate face, or coplanar faces), or a seam sliver under the 1° / 1 µm rule
+/// that the boolean's clean-up could not remove, is resolved by turning that cutter about its own axis
+/// by a fraction of a segment and cutting again (no dimension of the hole changes); any other failure
+/// names the hole.
+fn cut_holes(plate: &TriMesh, cutters: &mut [TriMesh], holes: &[HoleReport]) -> Result<(TriMesh, usize), PlateError> {
     let opts = BooleanOptions::default();
     let mut tries = 0;
     loop {
-        match difference_all(plate, cutters, &opts) {
-            Ok(r) => return Ok(r.mesh),
+        let turn = match difference_all(plate, cutters, &opts) {
+            Ok(r) => match worst_triangle_hole(&r.mesh, holes, &opts) {
+                // A seam sliver the clean-up could not remove (about 1 % of cutter placements): turn that
+                // hole's cutter and cut again, as for a degenerate configuration.
+                Some(i) if tries < DEGENERATE_RETRIES => i,
+                _ => return Ok((r.mesh, tries)),
+            },
             Err(BooleanError::Degenerate { operand: Operand::Tool(i), .. })
                 if tries < DEGENERATE_RETRIES && i < cutters.len() =>
             {
-                tries += 1;
-                let h = &holes[i];
-                let angle = std::f64::consts::TAU / CUTTER_SEGMENTS as f64 * 0.37;
-                let rot = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(h.axis), angle);
-                // Rotation about the axis through the hole's centre: translate, rotate, translate back.
-                let iso = Isometry3::from_parts(Translation3::from(h.centre.coords), rot)
-                    * Isometry3::from_parts(Translation3::from(-h.centre.coords), UnitQuaternion::identity());
-                cutters[i].transform(&iso);
+                i
             }
             Err(e) => {
                 let hole = match &e {
@@ -635,8 +640,48 @@ fn cut_holes(plate: &TriMesh, cutters: &mut [TriMesh], holes: &[HoleReport]) -> 
                     None => PlateError::Geometry { stage: "boolean", problem: e.to_string() },
                 });
             }
+        };
+        tries += 1;
+        let h = &holes[turn];
+        let angle = std::f64::consts::TAU / CUTTER_SEGMENTS as f64 * 0.37;
+        let rot = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(h.axis), angle);
+        // Rotation about the axis through the hole's centre: translate, rotate, translate back.
+        let iso = Isometry3::from_parts(Translation3::from(h.centre.coords), rot)
+            * Isometry3::from_parts(Translation3::from(-h.centre.coords), UnitQuaternion::identity());
+        cutters[turn].transform(&iso);
+    }
+}
+
+/// The hole nearest the worst triangle of a cut plate when that triangle breaks the quality rule (an
+/// angle under `opts.min_angle_deg` or an edge under `opts.min_edge_mm`); `None` when every triangle
+/// keeps it or there are no holes.
+fn worst_triangle_hole(mesh: &TriMesh, holes: &[HoleReport], opts: &BooleanOptions) -> Option<usize> {
+    let (mut worst, mut at) = (f64::INFINITY, None);
+    let cos_lim = opts.min_angle_deg.to_radians().cos();
+    for t in 0..mesh.n_triangles() {
+        let p = mesh.triangle(t);
+        for k in 0..3 {
+            let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
+            let (u, v) = (b - a, c - a);
+            let (lu, lv) = (u.norm(), v.norm());
+            let bad_edge = lu < opts.min_edge_mm;
+            let cos = if lu > 0.0 && lv > 0.0 { u.dot(&v) / (lu * lv) } else { 1.0 };
+            if bad_edge || cos > cos_lim {
+                // Rank by the angle (a zero-length edge counts as a zero angle).
+                let ang = if bad_edge { 0.0 } else { cos.clamp(-1.0, 1.0).acos() };
+                if ang < worst {
+                    worst = ang;
+                    at = Some(a);
+                }
+            }
         }
     }
+    let a = at?;
+    holes
+        .iter()
+        .enumerate()
+        .min_by(|x, y| (x.1.centre - a).norm_squared().total_cmp(&(y.1.centre - a).norm_squared()))
+        .map(|(i, _)| i)
 }
 
 fn nearest_section(arc: &[f64], s: f64) -> usize {

@@ -71,6 +71,8 @@ pub struct PlateReport {
     pub snap_distance_max_mm: [f64; 3],
     /// Sections swept.
     pub sections: usize,
+    /// Times the boolean was run again with a cutter turned about its axis (usually 0).
+    pub boolean_retries: usize,
     /// Triangles before the holes were cut.
     pub triangles_before_holes: usize,
     /// Wall time of each step (ms), in order: read, the design's steps, write.
@@ -242,6 +244,7 @@ pub fn design_and_write(
         smoothing_used: (s.c1_smoothing, s.c2_smoothing),
         snap_distance_max_mm: s.snap_distance_max_mm,
         sections: s.sections,
+        boolean_retries: s.boolean_retries,
         triangles_before_holes: s.triangles_before_holes,
         timings_ms: timings,
         output: OutputFacts {

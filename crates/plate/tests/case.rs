@@ -75,7 +75,7 @@ fn defaults_and_serialised_parameters() {
     assert_eq!(p.clearance_mm, 0.0);
     assert!(p.end_holes);
     assert_eq!(p.parametrisation, Parametrisation::Index);
-    assert_eq!(p.section_spacing_mm, 0.25);
+    assert_eq!(p.section_spacing_mm, 0.3);
     // Countersink defaults: shaft = hole, head = 1.75 × shaft, height = thickness / 2, 90°.
     assert_eq!(p.countersink.shaft_diameter_mm, 2.4);
     assert!((p.countersink.head_diameter_mm - 4.2).abs() < 1e-12);
