@@ -143,8 +143,8 @@ impl Bone {
     pub fn normal_of(&self, h: &ClosestHit) -> Vector3 {
         let tri = self.mesh.triangles()[h.triangle as usize];
         let mut n = Vector3::zeros();
-        for k in 0..3 {
-            n += self.vertex_normals[tri[k] as usize] * h.barycentric[k];
+        for (v, b) in tri.iter().zip(&h.barycentric) {
+            n += self.vertex_normals[*v as usize] * *b;
         }
         let l = n.norm();
         if l > 0.0 {
@@ -687,7 +687,7 @@ fn worst_triangle_hole(mesh: &TriMesh, holes: &[HoleReport], opts: &BooleanOptio
 fn nearest_section(arc: &[f64], s: f64) -> usize {
     match arc.binary_search_by(|x| x.total_cmp(&s)) {
         Ok(i) => i,
-        Err(i) if i == 0 => 0,
+        Err(0) => 0,
         Err(i) if i >= arc.len() => arc.len() - 1,
         Err(i) => {
             if s - arc[i - 1] <= arc[i] - s {
