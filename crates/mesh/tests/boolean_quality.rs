@@ -32,9 +32,7 @@ fn min_angle_edge(m: &jawcad_mesh::TriMesh) -> (f64, f64) {
 fn seam_needles_next_to_plate_vertices_are_cleaned_to_one_degree() {
     let plate = boolean_util::plate();
     let opts = BooleanOptions::default();
-    for (x, spin) in
-        [(39.44086302478622486, 0.23049386772132274), (-45.80637119190912188, 0.37855768217279329)]
-    {
+    for (x, spin) in [(39.440863024786225, 0.23049386772132274), (-45.80637119190912, 0.3785576821727933)] {
         let cutter = boolean_util::cutter(x, spin);
         let r = difference_all(&plate, &[cutter], &opts).expect("boolean");
         let topo = EdgeTopology::new(&r.mesh);
