@@ -156,3 +156,48 @@ fn bad_values_and_unknown_keys_name_the_key_and_write_nothing() {
     // `plate init` refuses to overwrite without --force.
     assert!(!run(&["--quiet", "plate", "init", "-o", s(&d.path().join("case.toml"))]).status.success());
 }
+
+#[test]
+fn watch_redesigns_when_the_case_file_changes() {
+    let Some((case, bone)) = shared() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let case_file = d.path().join("case.toml");
+    let text = format!(
+        "version = 1\nbone = {bone:?}\n[points]\nc1 = {c1:?}\nc2 = {c2:?}\nholes = {holes:?}\n[plate]\nwidth_mm = 4.62\nthickness_mm = 2.0\n[holes]\ndiameter_mm = 2.4\nboss_diameter_mm = 7.0\n",
+        bone = s(&bone),
+        c1 = s(&case.join("C1.mrk.json")),
+        c2 = s(&case.join("C2.mrk.json")),
+        holes = s(&case.join("holes.mrk.json")),
+    );
+    std::fs::write(&case_file, &text).unwrap();
+    let (out, report) = (d.path().join("plate.stl"), d.path().join("report.json"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jawcad"))
+        .args(["--quiet", "plate", "design", s(&case_file), "-o", s(&out), "--report", s(&report), "--watch"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let width = |p: &Path| -> Option<f64> {
+        let r: serde_json::Value = serde_json::from_slice(&std::fs::read(p).ok()?).ok()?;
+        r["parameters"]["width_mm"].as_f64()
+    };
+    let wait_for = |want: f64| {
+        let t0 = std::time::Instant::now();
+        while t0.elapsed().as_secs() < 60 {
+            if width(&report) == Some(want) {
+                return true;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        false
+    };
+    let first = wait_for(4.62);
+    // Editing the case file re-designs with the new width.
+    std::thread::sleep(std::time::Duration::from_millis(1100));
+    std::fs::write(&case_file, text.replace("width_mm = 4.62", "width_mm = 5.0")).unwrap();
+    let second = wait_for(5.0);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(first, "no first design");
+    assert!(second, "the edit was not picked up");
+}

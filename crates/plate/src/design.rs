@@ -608,7 +608,11 @@ const DEGENERATE_RETRIES: usize = 8;
 /// that the boolean's clean-up could not remove, is resolved by turning that cutter about its own axis
 /// by a fraction of a segment and cutting again (no dimension of the hole changes); any other failure
 /// names the hole.
-fn cut_holes(plate: &TriMesh, cutters: &mut [TriMesh], holes: &[HoleReport]) -> Result<(TriMesh, usize), PlateError> {
+fn cut_holes(
+    plate: &TriMesh,
+    cutters: &mut [TriMesh],
+    holes: &[HoleReport],
+) -> Result<(TriMesh, usize), PlateError> {
     let opts = BooleanOptions::default();
     let mut tries = 0;
     loop {
