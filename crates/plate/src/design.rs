@@ -602,6 +602,8 @@ const RING_EDGE_PER_SPACING: f64 = 1.6;
 /// with the cutter turned about its own axis by a further fraction of a segment (which moves no
 /// dimension of the hole).
 const DEGENERATE_RETRIES: usize = 8;
+/// (√5 − 1)/2: the fraction of a cutter segment each retry turns the cutter by.
+const GOLDEN_FRACTION: f64 = 0.618_033_988_749_895;
 
 /// The batched boolean `plate − ∪ cutters`. A degenerate configuration (the exact predicates found a
 /// cutter vertex exactly on a plate face, or coplanar faces), or a seam sliver under the 1° / 1 µm rule
@@ -616,17 +618,23 @@ fn cut_holes(
     let opts = BooleanOptions::default();
     let mut tries = 0;
     loop {
-        let turn = match difference_all(plate, cutters, &opts) {
-            Ok(r) => match worst_triangle_hole(&r.mesh, holes, &opts) {
-                // A seam sliver the clean-up could not remove (about 1 % of cutter placements): turn that
-                // hole's cutter and cut again, as for a degenerate configuration.
-                Some(i) if tries < DEGENERATE_RETRIES => i,
-                _ => return Ok((r.mesh, tries)),
-            },
+        let turn: Vec<usize> = match difference_all(plate, cutters, &opts) {
+            Ok(r) => {
+                // Seam slivers the clean-up could not remove (about 1 % of cutter placements): turn those
+                // holes' cutters and cut again, as for a degenerate configuration.
+                let bad = holes_with_slivers(&r.mesh, holes, &opts);
+                if std::env::var_os("JAWCAD_DEBUG_SLIVERS").is_some() {
+                    eprintln!("boolean try {tries}: slivers at holes {bad:?}");
+                }
+                if bad.is_empty() || tries >= DEGENERATE_RETRIES {
+                    return Ok((r.mesh, tries));
+                }
+                bad
+            }
             Err(BooleanError::Degenerate { operand: Operand::Tool(i), .. })
                 if tries < DEGENERATE_RETRIES && i < cutters.len() =>
             {
-                i
+                vec![i]
             }
             Err(e) => {
                 let hole = match &e {
@@ -646,46 +654,46 @@ fn cut_holes(
             }
         };
         tries += 1;
-        let h = &holes[turn];
-        let angle = std::f64::consts::TAU / CUTTER_SEGMENTS as f64 * 0.37;
-        let rot = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(h.axis), angle);
-        // Rotation about the axis through the hole's centre: translate, rotate, translate back.
-        let iso = Isometry3::from_parts(Translation3::from(h.centre.coords), rot)
-            * Isometry3::from_parts(Translation3::from(-h.centre.coords), UnitQuaternion::identity());
-        cutters[turn].transform(&iso);
+        for i in turn {
+            let h = &holes[i];
+            // Turn by the golden-ratio fraction of a segment: the n-gon repeats every segment, and the
+            // phases k·0.618 (mod 1) of successive retries spread as evenly as possible over it.
+            let angle = std::f64::consts::TAU / CUTTER_SEGMENTS as f64 * GOLDEN_FRACTION;
+            let rot = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(h.axis), angle);
+            // Rotation about the axis through the hole's centre: translate, rotate, translate back.
+            let iso = Isometry3::from_parts(Translation3::from(h.centre.coords), rot)
+                * Isometry3::from_parts(Translation3::from(-h.centre.coords), UnitQuaternion::identity());
+            cutters[i].transform(&iso);
+        }
     }
 }
 
-/// The hole nearest the worst triangle of a cut plate when that triangle breaks the quality rule (an
-/// angle under `opts.min_angle_deg` or an edge under `opts.min_edge_mm`); `None` when every triangle
-/// keeps it or there are no holes.
-fn worst_triangle_hole(mesh: &TriMesh, holes: &[HoleReport], opts: &BooleanOptions) -> Option<usize> {
-    let (mut worst, mut at) = (f64::INFINITY, None);
+/// The holes (indices into `holes`, ascending) nearest the triangles of a cut plate that break the
+/// quality rule (an angle under `opts.min_angle_deg` or an edge under `opts.min_edge_mm`); empty when
+/// every triangle keeps it or there are no holes. Each bad triangle is charged to its nearest hole.
+fn holes_with_slivers(mesh: &TriMesh, holes: &[HoleReport], opts: &BooleanOptions) -> Vec<usize> {
     let cos_lim = opts.min_angle_deg.to_radians().cos();
+    let mut bad = vec![false; holes.len()];
     for t in 0..mesh.n_triangles() {
         let p = mesh.triangle(t);
-        for k in 0..3 {
+        let sliver = (0..3).any(|k| {
             let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
             let (u, v) = (b - a, c - a);
             let (lu, lv) = (u.norm(), v.norm());
-            let bad_edge = lu < opts.min_edge_mm;
-            let cos = if lu > 0.0 && lv > 0.0 { u.dot(&v) / (lu * lv) } else { 1.0 };
-            if bad_edge || cos > cos_lim {
-                // Rank by the angle (a zero-length edge counts as a zero angle).
-                let ang = if bad_edge { 0.0 } else { cos.clamp(-1.0, 1.0).acos() };
-                if ang < worst {
-                    worst = ang;
-                    at = Some(a);
-                }
-            }
+            lu < opts.min_edge_mm || (lu > 0.0 && lv > 0.0 && u.dot(&v) / (lu * lv) > cos_lim)
+        });
+        if !sliver {
+            continue;
+        }
+        let nearest = holes
+            .iter()
+            .enumerate()
+            .min_by(|x, y| (x.1.centre - p[0]).norm_squared().total_cmp(&(y.1.centre - p[0]).norm_squared()));
+        if let Some((i, _)) = nearest {
+            bad[i] = true;
         }
     }
-    let a = at?;
-    holes
-        .iter()
-        .enumerate()
-        .min_by(|x, y| (x.1.centre - a).norm_squared().total_cmp(&(y.1.centre - a).norm_squared()))
-        .map(|(i, _)| i)
+    (0..holes.len()).filter(|&i| bad[i]).collect()
 }
 
 fn nearest_section(arc: &[f64], s: f64) -> usize {
