@@ -5,4 +5,4 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 cargo build --locked --bins
-ls target/debug/ | grep -E '^fuzz_(stl|obj|ply|3mf)$'
+ls target/debug/ | grep -E '^fuzz_(stl|obj|ply|3mf|markups|pp|case)$'
