@@ -18,6 +18,7 @@ macro_rules! out {
     }};
 }
 
+mod cmd_biomech;
 mod cmd_mesh;
 mod cmd_phantom;
 mod cmd_plate;
@@ -49,6 +50,8 @@ enum Command {
     /// Procedural test subjects with known truth.
     #[command(subcommand)]
     Phantom(cmd_phantom::PhantomCommand),
+    /// The plate paper's static bite-force model: tooth and condyle reactions, forces scaled to a bite.
+    Biomech(cmd_biomech::BiomechArgs),
     /// Patient-specific plate design (the plate paper).
     #[command(subcommand)]
     Plate(cmd_plate::PlateCommand),
@@ -90,6 +93,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Mesh(c) => cmd_mesh::run(c, &ctx),
         Command::Phantom(c) => cmd_phantom::run(c, &ctx),
+        Command::Biomech(a) => cmd_biomech::run(a, &ctx),
         Command::Plate(c) => cmd_plate::run(c, &ctx),
         Command::Render(a) => cmd_render::run(a, &ctx),
         Command::Demo(a) => cmd_phantom::demo(a, &ctx),
