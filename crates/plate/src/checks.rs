@@ -8,6 +8,7 @@
 use crate::case::PlateParams;
 use crate::design::{Bone, HoleReport};
 use crate::frame::Frame;
+use crate::width::arc_lengths;
 use jawcad_core::Point3;
 use jawcad_mesh::TriMesh;
 use serde::Serialize;
@@ -107,14 +108,6 @@ pub struct ChecksOutcome {
     pub summary: ChecksSummary,
     /// Signed distance of every vertex of the plate to the bone (mm; negative inside).
     pub gap_mm: Vec<f64>,
-}
-
-fn arc_lengths(path: &[Point3]) -> Vec<f64> {
-    let mut s = vec![0.0; path.len()];
-    for i in 1..path.len() {
-        s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
-    }
-    s
 }
 
 /// Index of the first point at arc length ≥ `s`.

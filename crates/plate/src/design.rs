@@ -29,7 +29,7 @@ use crate::pairing::pair_by_least_distance;
 use crate::sat::{remove_intersecting, SatOptions};
 use crate::snap::{angle_weighted_vertex_normals, snap_to_surface};
 use crate::sweep::{section_rectangles, segments_for_edge, sweep_plate, SweepOptions};
-use crate::width::{half_widths, EndShape};
+use crate::width::{arc_lengths, half_widths, EndShape};
 use crate::PlateError;
 use jawcad_core::tol;
 use jawcad_core::{Isometry3, Point3, UnitQuaternion, Vector3};
@@ -283,18 +283,6 @@ fn smooth_curve(
     let opts = SmoothOptions { smooth: params.smoothing, parametrisation: par, ..Default::default() };
     let s = smooth_polyline(&dense, &opts).map_err(err)?;
     Ok((s.points, s.smooth))
-}
-
-fn arc_lengths(path: &[Point3]) -> Vec<f64> {
-    let mut s = Vec::with_capacity(path.len());
-    let mut acc = 0.0;
-    for (i, p) in path.iter().enumerate() {
-        if i > 0 {
-            acc += (p - path[i - 1]).norm();
-        }
-        s.push(acc);
-    }
-    s
 }
 
 /// Closest point of a polyline to `q`: (arc length, point).
@@ -623,9 +611,6 @@ fn cut_holes(
                 // Seam slivers the clean-up could not remove (about 1 % of cutter placements): turn those
                 // holes' cutters and cut again, as for a degenerate configuration.
                 let bad = holes_with_slivers(&r.mesh, holes, &opts);
-                if std::env::var_os("JAWCAD_DEBUG_SLIVERS").is_some() {
-                    eprintln!("boolean try {tries}: slivers at holes {bad:?}");
-                }
                 if bad.is_empty() || tries >= DEGENERATE_RETRIES {
                     return Ok((r.mesh, tries));
                 }

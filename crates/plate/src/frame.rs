@@ -236,7 +236,8 @@ pub fn frames_from_normals_with(
 }
 
 /// Offsets along `thickness_dir` (mm, one per frame) that put the plate's inner face at `clearance_mm`
-/// above the bone at C1 (the `seated` placement): `s · (thickness_mm / 2 + clearance_mm)`, where the
+/// above the bone at C1 where the bone is flat across the plate (the designer's `seated` placement
+/// refines this by sampling the bone under each section's whole width, `crate::design`): `s · (thickness_mm / 2 + clearance_mm)`, where the
 /// sign `s = ±1` makes the offset point out of the bone. One sign for the whole plate, from
 /// `Σ thickness_dir · normal` (a per-section sign could flip between neighbours and fold the plate);
 /// `+1` when that sum is zero. `normals` are the outward surface normals at the frames' origins.

@@ -48,8 +48,9 @@ pub struct SweepOptions {
     /// Segments across the thickness (≥ 1) on the two side faces and the caps.
     pub thickness_segments: usize,
     /// Per section, the offset of the rectangle's centre along `thickness_dir` (mm): 0 centres the
-    /// plate on C1 (the paper, `centered`); [`crate::frame::seated_offsets`] gives the offsets that put
-    /// the inner face on the bone (`seated`). Empty means 0 everywhere.
+    /// plate on C1 (the paper, `centered`); the designer's seated placement measures the bone under
+    /// every section (`crate::design`), and [`crate::frame::seated_offsets`] gives the constant offset
+    /// of a plate on a locally flat bone. Empty means 0 everywhere.
     pub offset_mm: Vec<f64>,
 }
 

@@ -38,15 +38,6 @@ fn hole_radius(w: &WindingNumber, h: &HoleReport, depth: f64, angle: f64, r_max:
     let dir = u * angle.cos() + v * angle.sin();
     let c = h.centre - a * depth;
     let at = |r: f64| w.is_inside(&(c + dir * r));
-    if std::env::var("DEBUG_HOLES").is_ok() {
-        eprintln!(
-            "hole {} depth {depth} angle {angle:.2}: at0 {} atmax {} tilt {}",
-            h.index,
-            at(0.0),
-            at(r_max),
-            h.tilt_deg
-        );
-    }
     if at(0.0) || !at(r_max) {
         return None;
     }
