@@ -906,24 +906,6 @@ pub fn read_pp(bytes: &[u8], file: &str) -> Result<PointList, MeshIoError> {
     Ok(PointList { name: None, kind: PointListKind::Points, points, labels })
 }
 
-fn xml_attr(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            '\n' => o.push_str("&#10;"),
-            '\r' => o.push_str("&#13;"),
-            '\t' => o.push_str("&#9;"),
-            c => o.push(c),
-        }
-    }
-    o
-}
-
 /// Writes a MeshLab picked-points file (coordinates as held, shortest round-trip decimals, every
 /// point active; a point without a label is named by its 1-based index).
 pub fn write_pp_to(w: &mut dyn Write, list: &PointList) -> io::Result<()> {
@@ -935,7 +917,7 @@ pub fn write_pp_to(w: &mut dyn Write, list: &PointList) -> io::Result<()> {
     writeln!(w, " </DocumentData>")?;
     for (i, p) in list.points.iter().enumerate() {
         let name = match list.labels.get(i) {
-            Some(l) if !l.is_empty() => xml_attr(l),
+            Some(l) if !l.is_empty() => crate::threemf::xml_escape(l),
             _ => (i + 1).to_string(),
         };
         writeln!(

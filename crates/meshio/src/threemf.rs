@@ -231,7 +231,10 @@ fn attr<'a>(attrs: &'a [u8], key: &[u8]) -> Option<&'a [u8]> {
     None
 }
 
-fn xml_escape(s: &str) -> String {
+/// Escapes text for XML element content or a quoted attribute value: the five markup characters as
+/// entities, newline, carriage return and tab as character references (so attribute values keep
+/// them), any other control character (not allowed in XML 1.0) as a space.
+pub(crate) fn xml_escape(s: &str) -> String {
     let mut o = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
@@ -240,6 +243,9 @@ fn xml_escape(s: &str) -> String {
             '>' => o.push_str("&gt;"),
             '"' => o.push_str("&quot;"),
             '\'' => o.push_str("&apos;"),
+            '\n' => o.push_str("&#10;"),
+            '\r' => o.push_str("&#13;"),
+            '\t' => o.push_str("&#9;"),
             c if c.is_control() => o.push(' '),
             c => o.push(c),
         }
