@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use crate::constraints::DofMap;
 use crate::element::{tet10_stiffness, tet4_stiffness};
-use crate::{FeaError, Model, TetOrder};
+use crate::{FeaError, Model, Penalty, TetOrder};
 use jawcad_core::Point3;
 
 /// Which triangle(s) of the symmetric matrix are stored.
@@ -140,6 +140,36 @@ const CHUNK: usize = 4096;
 
 /// Assembles the reduced system of `model` under `map`.
 pub fn assemble(model: &Model, map: &DofMap, storage: Storage) -> Result<ReducedSystem, FeaError> {
+    assemble_with_pattern(model, map, storage, &[])
+}
+
+/// Checks that each penalty has a positive stiffness, a finite gap and in-range, finite terms.
+fn check_penalties(penalties: &[Penalty], nd: usize, what: &str) -> Result<(), FeaError> {
+    for (i, p) in penalties.iter().enumerate() {
+        if !(p.stiffness_n_per_mm.is_finite() && p.stiffness_n_per_mm > 0.0 && p.gap_mm.is_finite()) {
+            return Err(FeaError::InvalidModel {
+                what: format!("{what} {i}: stiffness must be positive and gap finite"),
+            });
+        }
+        if let Some(&(d, _)) = p.terms.iter().find(|t| t.0 as usize >= nd || !t.1.is_finite()) {
+            return Err(FeaError::InvalidModel {
+                what: format!("{what} {i}: dof {d} out of range ({nd} dofs) or coefficient not finite"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Like [`assemble`], but the sparsity pattern also holds the entries that the penalties
+/// `pattern_only` would touch, with no values: [`add_penalties`] can then add any subset of them
+/// later without changing the pattern (the contact active set reuses one ordering and one
+/// symbolic factorization that way).
+pub(crate) fn assemble_with_pattern(
+    model: &Model,
+    map: &DofMap,
+    storage: Storage,
+    pattern_only: &[Penalty],
+) -> Result<ReducedSystem, FeaError> {
     let mesh = &model.mesh;
     let n = map.num_reduced();
     let ne = mesh.num_elements();
@@ -153,21 +183,12 @@ pub fn assemble(model: &Model, map: &DofMap, storage: Storage) -> Result<Reduced
             });
         }
     }
-    for (i, p) in model.penalties.iter().enumerate() {
-        if !(p.stiffness_n_per_mm.is_finite() && p.stiffness_n_per_mm > 0.0 && p.gap_mm.is_finite()) {
-            return Err(FeaError::InvalidModel {
-                what: format!("penalty {i}: stiffness must be positive and gap finite"),
-            });
-        }
-        if let Some(&(d, _)) = p.terms.iter().find(|t| t.0 as usize >= nd || !t.1.is_finite()) {
-            return Err(FeaError::InvalidModel {
-                what: format!("penalty {i}: dof {d} out of range ({nd} dofs) or coefficient not finite"),
-            });
-        }
-    }
+    check_penalties(&model.penalties, nd, "penalty")?;
+    check_penalties(pattern_only, nd, "contact candidate")?;
 
     // Reduced dofs touched by each item (elements, then penalties), sorted and unique.
-    let items = ne + model.penalties.len();
+    let np = model.penalties.len();
+    let items = ne + np + pattern_only.len();
     let item_lists: Vec<Vec<u32>> = (0..items)
         .into_par_iter()
         .with_min_len(256)
@@ -180,7 +201,8 @@ pub fn assemble(model: &Model, map: &DofMap, storage: Storage) -> Result<Reduced
                     }
                 }
             } else {
-                for &(d, _) in &model.penalties[it - ne].terms {
+                let p = if it < ne + np { &model.penalties[it - ne] } else { &pattern_only[it - ne - np] };
+                for &(d, _) in &p.terms {
                     v.extend_from_slice(map.terms(d as usize).0);
                 }
             }
@@ -335,8 +357,17 @@ pub fn assemble(model: &Model, map: &DofMap, storage: Storage) -> Result<Reduced
         start = end;
     }
 
-    // Penalties: k·c_r c_rᵀ and k·(g − c·u₀)·c_r, sequential in penalty order.
-    for p in &model.penalties {
+    let mut sys = ReducedSystem { n, col_ptr, row_idx, values, rhs, storage };
+    add_penalties(&mut sys, map, &model.penalties);
+    Ok(sys)
+}
+
+/// Adds the penalties `k·c_r c_rᵀ` to the matrix and `k·(g − c·u₀)·c_r` to the right-hand side
+/// of `sys`, sequentially in penalty order. Entries outside the pattern of `sys` are skipped, so
+/// the pattern must hold them (see [`assemble_with_pattern`]).
+pub(crate) fn add_penalties(sys: &mut ReducedSystem, map: &DofMap, penalties: &[Penalty]) {
+    let storage = sys.storage;
+    for p in penalties {
         let mut cr: Vec<(u32, f64)> = Vec::new();
         let mut g = p.gap_mm;
         for &(d, c) in &p.terms {
@@ -347,19 +378,18 @@ pub fn assemble(model: &Model, map: &DofMap, storage: Storage) -> Result<Reduced
         cr.sort_unstable_by_key(|t| t.0);
         let k = p.stiffness_n_per_mm;
         for &(rj, cj) in &cr {
-            rhs[rj as usize] += k * g * cj;
-            let (a, b) = (col_ptr[rj as usize] as usize, col_ptr[rj as usize + 1] as usize);
+            sys.rhs[rj as usize] += k * g * cj;
+            let (a, b) = (sys.col_ptr[rj as usize] as usize, sys.col_ptr[rj as usize + 1] as usize);
             for &(ri, ci) in &cr {
                 if storage == Storage::Upper && ri > rj {
                     continue;
                 }
-                if let Ok(pos) = row_idx[a..b].binary_search(&ri) {
-                    values[a + pos] += k * ci * cj;
+                if let Ok(pos) = sys.row_idx[a..b].binary_search(&ri) {
+                    sys.values[a + pos] += k * ci * cj;
                 }
             }
         }
     }
-    Ok(ReducedSystem { n, col_ptr, row_idx, values, rhs, storage })
 }
 
 /// Splits `values` into the slices of the column ranges `bounds`.

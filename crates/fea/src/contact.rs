@@ -24,7 +24,10 @@
 //! The active set starts with the pairs whose initial gap is at most [`tol::LENGTH_EPS_MM`]
 //! (touching); after each solve the pairs with `g < −`[`tol::LENGTH_EPS_MM`] (penetrating, or
 //! pressed when active, beyond round-off) form the next active set, until it no longer changes or
-//! [`ContactSpec::max_iterations`] is reached.
+//! [`ContactSpec::max_iterations`] is reached. With the direct solver the active-set iterations
+//! share one sparsity pattern that holds every candidate (inactive ones with no value), so the
+//! constraint map, the base assembly, the nested-dissection ordering and the symbolic
+//! factorization are made once and each iteration only refactorizes numerically.
 //! A pressed pair penetrates by `p/K` at contact pressure `p`: choose `K` large against
 //! `E/h` of the bodies (for example 10–100 × `E/h`) and check [`ContactReport::max_penetration_mm`].
 //!
@@ -50,6 +53,7 @@ use std::collections::HashMap;
 use jawcad_core::{tol, Point3, Progress, Vector3};
 
 use crate::boundary::BoundaryFace;
+use crate::solver::PenaltySweep;
 use crate::tie::{body_faces, FaceProjector};
 use crate::{boundary_faces, solve, FeaError, Model, Penalty, Solution, SolveOptions, TetMesh, TetOrder};
 
@@ -364,10 +368,16 @@ pub fn solve_with_contact(
     let mut converged = false;
     let mut sol;
     let mut gaps;
+    // Direct solver: one pattern holding every candidate, ordered and analysed once.
+    let all: Vec<Penalty> = cands.iter().map(|c| c.penalty()).collect();
+    let mut sweep = PenaltySweep::new(model, &all, opts, progress)?;
     loop {
         work.penalties.truncate(base);
         work.penalties.extend(cands.iter().zip(&active).filter(|(_, &a)| a).map(|(c, _)| c.penalty()));
-        sol = solve(&work, opts, progress)?;
+        sol = match &mut sweep {
+            Some(s) => s.solve(&work, &work.penalties[base..], opts, progress)?,
+            None => solve(&work, opts, progress)?,
+        };
         gaps = cands.iter().map(|c| c.gap_mm(&sol.displacement_mm)).collect::<Vec<f64>>();
         history.push(active.iter().filter(|&&a| a).count());
         // Pairs penetrating by more than the length tolerance are active next (an active one is

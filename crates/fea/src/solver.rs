@@ -161,27 +161,26 @@ pub struct Solution {
     pub report: SolveReport,
 }
 
-/// Solves the linear static problem of `model`.
-pub fn solve(model: &Model, opts: &SolveOptions, progress: &dyn Progress) -> Result<Solution, FeaError> {
-    let t0 = Instant::now();
-    progress.stage("assembly", 0);
-    let map = DofMap::build(model)?;
-    let kind = match opts.solver {
-        SolverKind::Auto if map.num_reduced() <= AUTO_DIRECT_MAX_DOFS => SolverKind::Cholesky,
+/// The solver `opts` asks for on a reduced system of `n` unknowns (`Auto` resolved).
+fn resolve_kind(opts: &SolveOptions, n: usize) -> SolverKind {
+    match opts.solver {
+        SolverKind::Auto if n <= AUTO_DIRECT_MAX_DOFS => SolverKind::Cholesky,
         SolverKind::Auto => SolverKind::Cg,
         k => k,
-    };
-    let storage = match kind {
-        SolverKind::Cholesky | SolverKind::Auto => Storage::Upper,
-        SolverKind::Cg => Storage::Full,
-    };
-    let sys = assemble(model, &map, storage)?;
-    let assembly_s = t0.elapsed().as_secs_f64();
-    progress.finish();
-    let n = sys.n;
-    let mut report = SolveReport {
+    }
+}
+
+/// A report with the sizes of `sys` and no timings yet.
+fn new_report(
+    model: &Model,
+    map: &DofMap,
+    sys: &ReducedSystem,
+    kind: SolverKind,
+    assembly_s: f64,
+) -> SolveReport {
+    SolveReport {
         dofs: map.num_global(),
-        reduced_dofs: n,
+        reduced_dofs: sys.n,
         nnz_k: sys.nnz(),
         nnz_l: 0,
         solver: kind,
@@ -198,8 +197,23 @@ pub fn solve(model: &Model, opts: &SolveOptions, progress: &dyn Progress) -> Res
         peak_rss_bytes: None,
         reaction_sum_n: None,
         applied_force_sum_n: model.total_force_n().into(),
+    }
+}
+
+/// Solves the linear static problem of `model`.
+pub fn solve(model: &Model, opts: &SolveOptions, progress: &dyn Progress) -> Result<Solution, FeaError> {
+    let t0 = Instant::now();
+    progress.stage("assembly", 0);
+    let map = DofMap::build(model)?;
+    let kind = resolve_kind(opts, map.num_reduced());
+    let storage = match kind {
+        SolverKind::Cholesky | SolverKind::Auto => Storage::Upper,
+        SolverKind::Cg => Storage::Full,
     };
-    let ur = if n == 0 {
+    let sys = assemble(model, &map, storage)?;
+    progress.finish();
+    let mut report = new_report(model, &map, &sys, kind, t0.elapsed().as_secs_f64());
+    let ur = if sys.n == 0 {
         Vec::new()
     } else {
         match kind {
@@ -209,15 +223,29 @@ pub fn solve(model: &Model, opts: &SolveOptions, progress: &dyn Progress) -> Res
             SolverKind::Cg => solve_cg(model, &sys, &map, opts, &mut report, progress)?,
         }
     };
+    finish_solution(model, &map, &sys, &ur, opts, report, t0)
+}
+
+/// Residual, expansion to global dofs, reactions and the final timings of a solve.
+fn finish_solution(
+    model: &Model,
+    map: &DofMap,
+    sys: &ReducedSystem,
+    ur: &[f64],
+    opts: &SolveOptions,
+    mut report: SolveReport,
+    t0: Instant,
+) -> Result<Solution, FeaError> {
+    let n = sys.n;
     // Residual on the reduced system.
     if n > 0 {
         let mut r = vec![0.0; n];
-        sys.matvec(&ur, &mut r);
+        sys.matvec(ur, &mut r);
         let num = norm2(&r.iter().zip(&sys.rhs).map(|(a, b)| a - b).collect::<Vec<_>>());
         let den = norm2(&sys.rhs);
         report.relative_residual = if den > 0.0 { num / den } else { num };
     }
-    let u = map.expand(&ur);
+    let u = map.expand(ur);
     let reactions_n = if opts.reactions && !model.fixed.is_empty() {
         let r = reactions(model, &u)?;
         let mut s = [0.0; 3];
@@ -236,6 +264,98 @@ pub fn solve(model: &Model, opts: &SolveOptions, progress: &dyn Progress) -> Res
     report.total_s = t0.elapsed().as_secs_f64();
     report.peak_rss_bytes = peak_rss_bytes();
     Ok(Solution { displacement_mm, reactions_n, report })
+}
+
+/// Repeated direct solves of one model with different subsets of a fixed list of candidate
+/// penalties switched on (the contact active set): the constraint map, the assembly of the base
+/// model, the ordering and the symbolic factorization are made once, on a pattern that holds
+/// every candidate; each solve copies the base values, adds the active candidates and runs only
+/// the numeric factorization and the triangular solves.
+pub(crate) struct PenaltySweep {
+    map: DofMap,
+    base: ReducedSystem,
+    node_of: Vec<u32>,
+    factor: Option<CholFactor>,
+    ordering: Ordering,
+    /// Assembly time of the base system (s), charged to the first solve.
+    setup_s: f64,
+    /// The first factorization's memory estimate (bytes).
+    memory_bytes: u64,
+}
+
+impl PenaltySweep {
+    /// Prepares the sweep for `model` (its own penalties always on) and `candidates`; `None` when
+    /// `opts` resolves to the iterative solver, which has no factorization to reuse.
+    pub(crate) fn new(
+        model: &Model,
+        candidates: &[crate::Penalty],
+        opts: &SolveOptions,
+        progress: &dyn Progress,
+    ) -> Result<Option<Self>, FeaError> {
+        let t0 = Instant::now();
+        progress.stage("assembly", 0);
+        let map = DofMap::build(model)?;
+        if resolve_kind(opts, map.num_reduced()) == SolverKind::Cg {
+            progress.finish();
+            return Ok(None);
+        }
+        let base = crate::assembly::assemble_with_pattern(model, &map, Storage::Upper, candidates)?;
+        progress.finish();
+        let node_of = reduced_nodes(&map);
+        Ok(Some(PenaltySweep {
+            map,
+            base,
+            node_of,
+            factor: None,
+            ordering: opts.ordering,
+            setup_s: t0.elapsed().as_secs_f64(),
+            memory_bytes: 0,
+        }))
+    }
+
+    /// Solves `model` — the model of [`PenaltySweep::new`] with `active` (a subset of the
+    /// candidates) appended to its penalties, used for the reactions — reusing the ordering and
+    /// the symbolic factorization of the earlier solves.
+    pub(crate) fn solve(
+        &mut self,
+        model: &Model,
+        active: &[crate::Penalty],
+        opts: &SolveOptions,
+        progress: &dyn Progress,
+    ) -> Result<Solution, FeaError> {
+        let t0 = Instant::now();
+        let mut sys = self.base.clone();
+        crate::assembly::add_penalties(&mut sys, &self.map, active);
+        let assembly_s = std::mem::take(&mut self.setup_s) + t0.elapsed().as_secs_f64();
+        let mut report = new_report(model, &self.map, &sys, SolverKind::Cholesky, assembly_s);
+        let ur = if sys.n == 0 {
+            Vec::new()
+        } else {
+            match &mut self.factor {
+                Some(f) => {
+                    report.ordering = Some(self.ordering);
+                    report.nnz_l = f.symbolic.len_val();
+                    report.peak_memory_estimate_bytes = self.memory_bytes;
+                    f.refactor(&sys, &self.node_of, &mut report, progress)?;
+                }
+                None => {
+                    self.factor =
+                        Some(CholFactor::new(&sys, &self.node_of, self.ordering, &mut report, progress)?);
+                    self.ordering = report.ordering.unwrap_or(self.ordering);
+                    self.memory_bytes = report.peak_memory_estimate_bytes;
+                }
+            }
+            let t = Instant::now();
+            progress.stage("solve", 0);
+            let f =
+                self.factor.as_ref().ok_or_else(|| FeaError::SolverFailed { what: "no factor".into() })?;
+            let ur = f.solve(&sys.rhs)?;
+            report.solve_s = t.elapsed().as_secs_f64();
+            progress.finish();
+            ur
+        };
+        finish_solution(model, &self.map, &sys, &ur, opts, report, t0)
+    }
 }
 
 /// Euclidean norm, summed in fixed chunks in index order (deterministic).
@@ -453,13 +573,42 @@ impl CholFactor {
         report.nnz_l += len;
         report.peak_memory_estimate_bytes +=
             (sys.nnz() * 12 + len * 8 + sys.nnz() * 12 + n * 64 + symbolic_index_bytes(&symbolic)) as u64;
+        let mut f = CholFactor { symbolic, values: Vec::new() };
+        f.refactor(sys, node_of, report, progress)?;
+        Ok(f)
+    }
+
+    /// Factorizes `sys` again with the ordering and symbolic factorization of `self`: `sys` must
+    /// have the pattern of the system `self` was made from (only its values may differ).
+    pub(crate) fn refactor(
+        &mut self,
+        sys: &ReducedSystem,
+        node_of: &[u32],
+        report: &mut SolveReport,
+        progress: &dyn Progress,
+    ) -> Result<(), FeaError> {
+        let n = sys.n;
+        let symbolic = &self.symbolic;
+        if symbolic.nrows() != n {
+            return Err(FeaError::SolverFailed {
+                what: "refactorization of a system of another size".into(),
+            });
+        }
+        let symb = SymbolicSparseColMatRef::new_checked(n, n, &sys.col_ptr, None, &sys.row_idx);
+        let len = symbolic.len_val();
         let t = Instant::now();
         progress.stage("numeric factorization", 0);
-        let mut lval: Vec<f64> = Vec::new();
-        lval.try_reserve_exact(len).map_err(|_| FeaError::SolverFailed {
-            what: format!("out of memory for a Cholesky factor of {len} entries ({} MiB)", (len * 8) >> 20),
-        })?;
-        lval.resize(len, 0.0);
+        let mut lval = std::mem::take(&mut self.values);
+        if lval.len() != len {
+            lval.clear();
+            lval.try_reserve_exact(len).map_err(|_| FeaError::SolverFailed {
+                what: format!(
+                    "out of memory for a Cholesky factor of {len} entries ({} MiB)",
+                    (len * 8) >> 20
+                ),
+            })?;
+            lval.resize(len, 0.0);
+        }
         let par = Par::rayon(FACTOR_TASKS);
         let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
         let mut mem = MemBuffer::try_new(req).map_err(|_| FeaError::SolverFailed {
@@ -495,7 +644,7 @@ impl CholFactor {
         progress.finish();
         // Near-zero pivots: compare L_jj² with the permuted diagonal of K.
         let diag = sys.diagonal();
-        let ldiag = factor_diagonal(&symbolic, &lval);
+        let ldiag = factor_diagonal(symbolic, &lval);
         let mut worst = (f64::INFINITY, 0usize);
         for (k, &l) in ldiag.iter().enumerate() {
             let kd = diag[perm_fwd[k] as usize];
@@ -515,7 +664,8 @@ impl CholFactor {
                 ),
             });
         }
-        Ok(CholFactor { symbolic, values: lval })
+        self.values = lval;
+        Ok(())
     }
 
     /// `K⁻¹ b`.

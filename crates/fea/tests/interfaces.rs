@@ -465,6 +465,45 @@ fn initial_overclosure_is_removed_strain_free() {
     );
 }
 
+/// A tilted press (the top face pressed by δ at x = 0 and lifted by δ at x = 10) opens part of the
+/// interface, so the active set changes over several solves. The direct path reuses one ordering
+/// and symbolic factorization across them; its answer must equal a fresh direct solve of the
+/// model with the final active pairs' penalties, and the iterative path's (which reassembles each
+/// time).
+#[test]
+fn active_set_iterations_reusing_the_factorization_match_fresh_solves() {
+    let delta = 0.01;
+    let mut model = stacked_blocks(TetOrder::Quadratic, 0.0, [4, 4, 2]);
+    for f in model.fixed.iter_mut() {
+        let p = model.mesh.nodes()[f.node as usize];
+        if p.z == 10.0 && f.axis == 2 {
+            f.value_mm = -delta + 2.0 * delta * p.x / 10.0;
+        }
+    }
+    let spec = pair(10_000.0);
+    let (sol, rep) = solve_with_contact(&model, &spec, &SolveOptions::default(), &NoProgress).unwrap();
+    assert_eq!(sol.report.solver, jawcad_fea::SolverKind::Cholesky);
+    assert!(rep.converged && rep.iterations >= 2, "{rep:?}");
+    let cands = contact_candidates(&model.mesh, &spec).unwrap();
+    assert!(rep.active_pairs > 0 && rep.active_pairs < cands.len(), "{rep:?}");
+    // Fresh direct solve with the final active set.
+    let mut fresh = model.clone();
+    fresh
+        .penalties
+        .extend(cands.iter().filter(|c| c.gap_mm(&sol.displacement_mm) < -1e-9).map(|c| c.penalty()));
+    assert_eq!(fresh.penalties.len(), rep.active_pairs);
+    let direct = solve(&fresh, &SolveOptions::default(), &NoProgress).unwrap();
+    let umax = sol.displacement_mm.iter().map(|u| u.norm()).fold(0.0, f64::max);
+    let diff =
+        |a: &[Vector3], b: &[Vector3]| a.iter().zip(b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    assert!(diff(&sol.displacement_mm, &direct.displacement_mm) < 1e-10 * umax, "fresh direct");
+    // The iterative path, no reuse.
+    let cg = SolveOptions { solver: jawcad_fea::SolverKind::Cg, cg_rel_tol: 1e-13, ..Default::default() };
+    let (sol_cg, rep_cg) = solve_with_contact(&model, &spec, &cg, &NoProgress).unwrap();
+    assert_eq!(rep_cg.active_history, rep.active_history);
+    assert!(diff(&sol.displacement_mm, &sol_cg.displacement_mm) < 1e-8 * umax, "cg");
+}
+
 #[test]
 fn pulled_blocks_separate_with_no_active_pairs() {
     for order in [TetOrder::Linear, TetOrder::Quadratic] {
