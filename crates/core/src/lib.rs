@@ -17,6 +17,7 @@ pub mod atomic;
 pub mod progress;
 pub mod provenance;
 pub mod tol;
+pub mod toml_diag;
 
 pub use aabb::Aabb;
 pub use atomic::{write_atomic, AtomicWriteError};

@@ -18,6 +18,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use jawcad_core::toml_diag::{locate_serde_error, locate_syntax_error};
 use jawcad_core::{Point3, Progress, Provenance, Vector3};
 use jawcad_mesh::TriMesh;
 use serde::{Deserialize, Serialize};
@@ -355,81 +356,11 @@ fn job_err(file: &str, key: &str, problem: impl Into<String>) -> FeaError {
     FeaError::Job { file: file.to_string(), key: key.to_string(), problem: problem.into() }
 }
 
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-fn line_col(src: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(src.len());
-    while !src.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &src[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-    (line, col)
-}
-
-/// The dotted path (`body[1].size_mm`) of the smallest key or value span holding `offset`.
-fn key_at(table: &toml::de::DeTable<'_>, offset: usize) -> Option<String> {
-    fn visit(
-        v: &toml::Spanned<toml::de::DeValue<'_>>,
-        path: &str,
-        offset: usize,
-        best: &mut Option<(usize, String)>,
-    ) {
-        let span = v.span();
-        if span.contains(&offset) && best.as_ref().is_none_or(|(l, _)| span.end - span.start < *l) {
-            *best = Some((span.end - span.start, path.to_string()));
-        }
-        match v.get_ref() {
-            toml::de::DeValue::Table(t) => walk(t, path, offset, best),
-            toml::de::DeValue::Array(a) => {
-                for (i, item) in a.iter().enumerate() {
-                    visit(item, &format!("{path}[{i}]"), offset, best);
-                }
-            }
-            _ => {}
-        }
-    }
-    fn walk(t: &toml::de::DeTable<'_>, prefix: &str, offset: usize, best: &mut Option<(usize, String)>) {
-        for (k, v) in t.iter() {
-            let path =
-                if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
-            let ks = k.span();
-            if ks.contains(&offset) && best.as_ref().is_none_or(|(l, _)| ks.end - ks.start < *l) {
-                *best = Some((ks.end - ks.start, path.clone()));
-            }
-            visit(v, &path, offset, best);
-        }
-    }
-    let mut best = None;
-    walk(table, "", offset, &mut best);
-    best.map(|(_, p)| p)
-}
-
 fn map_serde_error(src: &str, file: &str, doc: &toml::de::DeTable<'_>, e: &toml::de::Error) -> FeaError {
-    let msg = one_line(e.message())
-        .replace("expected f64", "expected a number")
-        .replace("expected i64", "expected an integer");
-    let span = e.span();
-    let key = span.as_ref().and_then(|s| key_at(doc, s.start));
-    if let Some(rest) = msg.strip_prefix("unknown field `") {
-        let (name, tail) = rest.split_once('`').unwrap_or((rest, ""));
-        let expected = tail.trim_start_matches(',').trim();
-        let full = match key.as_deref() {
-            Some(k) if k == name || k.ends_with(&format!(".{name}")) => k.to_string(),
-            Some(k) => format!("{k}.{name}"),
-            None => name.to_string(),
-        };
-        return job_err(file, &full, format!("unknown key ({expected})"));
-    }
-    match key {
-        Some(k) => job_err(file, &k, msg),
-        None => {
-            let (l, c) = span.map(|s| line_col(src, s.start)).unwrap_or((1, 1));
-            FeaError::JobSyntax { file: file.to_string(), problem: format!("line {l}, column {c}: {msg}") }
-        }
+    let p = locate_serde_error(src, doc, e);
+    match &p.key {
+        Some(k) => job_err(file, k, p.message),
+        None => FeaError::JobSyntax { file: file.to_string(), problem: p.at_line() },
     }
 }
 
@@ -514,12 +445,9 @@ pub fn load_job(path: &Path) -> Result<JobFile, FeaError> {
 /// relative mesh paths (the files are not read here).
 pub fn parse_job(src: &str, path: &Path) -> Result<JobFile, FeaError> {
     let file = path.display().to_string();
-    let doc = toml::de::DeTable::parse(src).map_err(|e| {
-        let (l, c) = e.span().map(|s| line_col(src, s.start)).unwrap_or((1, 1));
-        FeaError::JobSyntax {
-            file: file.clone(),
-            problem: format!("line {l}, column {c}: {}", one_line(e.message())),
-        }
+    let doc = toml::de::DeTable::parse(src).map_err(|e| FeaError::JobSyntax {
+        file: file.clone(),
+        problem: locate_syntax_error(src, &e).at_line(),
     })?;
     let raw: RawJob = toml::from_str(src).map_err(|e| map_serde_error(src, &file, doc.get_ref(), &e))?;
     let f = file.as_str();

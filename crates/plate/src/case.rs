@@ -48,6 +48,7 @@
 //! ```
 
 use crate::PlateError;
+use jawcad_core::toml_diag::{line_col, locate_serde_error, locate_syntax_error};
 use jawcad_core::Point3;
 use jawcad_meshio::{read_point_list, CoordinateSystem, MarkupSelect, MeshFormat, PointFormat};
 use serde::{Deserialize, Serialize};
@@ -579,70 +580,11 @@ struct RawOutput {
     format: Option<String>,
 }
 
-fn line_col(src: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(src.len());
-    while offset > 0 && !src.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &src[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-    (line, col)
-}
-
-/// The dotted path of the key whose key or value span holds `offset`, the most specific (smallest
-/// span) when several do. Every table is searched: a `[table]` header's span does not cover its body.
-fn key_at(table: &toml::de::DeTable<'_>, offset: usize, prefix: &str) -> Option<String> {
-    fn walk(t: &toml::de::DeTable<'_>, offset: usize, prefix: &str, best: &mut Option<(usize, String)>) {
-        for (k, v) in t.iter() {
-            let path =
-                if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
-            for span in [k.span(), v.span()] {
-                if span.contains(&offset) {
-                    let len = span.end - span.start;
-                    if best.as_ref().is_none_or(|(l, _)| len < *l) {
-                        *best = Some((len, path.clone()));
-                    }
-                }
-            }
-            if let toml::de::DeValue::Table(inner) = v.get_ref() {
-                walk(inner, offset, &path, best);
-            }
-        }
-    }
-    let mut best = None;
-    walk(table, offset, prefix, &mut best);
-    best.map(|(_, p)| p)
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
 fn map_serde_error(src: &str, file: &str, doc: &toml::de::DeTable<'_>, e: &toml::de::Error) -> PlateError {
-    let msg = one_line(e.message())
-        .replace("expected f64", "expected a number")
-        .replace("expected i64", "expected an integer");
-    let span = e.span();
-    let key = span.as_ref().and_then(|s| key_at(doc, s.start, ""));
-    // serde: "unknown field `colour`, expected one of `width_mm`, ..." (or "expected `format`").
-    if let Some(rest) = msg.strip_prefix("unknown field `") {
-        let (name, tail) = rest.split_once('`').unwrap_or((rest, ""));
-        let expected = tail.trim_start_matches(',').trim();
-        let full = match key.as_deref() {
-            // The span is on the unknown key itself or on the table holding it.
-            Some(k) if k == name || k.ends_with(&format!(".{name}")) => k.to_string(),
-            Some(k) => format!("{k}.{name}"),
-            None => name.to_string(),
-        };
-        return case_err(file, &full, format!("unknown key ({expected})"));
-    }
-    match key {
-        Some(k) => case_err(file, &k, msg),
-        None => {
-            let (l, c) = span.map(|s| line_col(src, s.start)).unwrap_or((1, 1));
-            PlateError::CaseSyntax { file: file.to_string(), problem: format!("line {l}, column {c}: {msg}") }
-        }
+    let p = locate_serde_error(src, doc, e);
+    match &p.key {
+        Some(k) => case_err(file, k, p.message),
+        None => PlateError::CaseSyntax { file: file.to_string(), problem: p.at_line() },
     }
 }
 
@@ -753,12 +695,9 @@ fn parse_name<T>(
 /// Parses a case file from text; `path` names it in errors and its folder resolves relative paths.
 pub fn parse_case(src: &str, path: &Path) -> Result<CaseFile, PlateError> {
     let file = path.display().to_string();
-    let doc = toml::de::DeTable::parse(src).map_err(|e| {
-        let (l, c) = e.span().map(|s| line_col(src, s.start)).unwrap_or((1, 1));
-        PlateError::CaseSyntax {
-            file: file.clone(),
-            problem: format!("line {l}, column {c}: {}", one_line(e.message())),
-        }
+    let doc = toml::de::DeTable::parse(src).map_err(|e| PlateError::CaseSyntax {
+        file: file.clone(),
+        problem: locate_syntax_error(src, &e).at_line(),
     })?;
     let raw: RawCase = toml::from_str(src).map_err(|e| map_serde_error(src, &file, doc.get_ref(), &e))?;
     let base = match path.parent() {
@@ -1059,16 +998,4 @@ pub fn load_points(src: &PointSource, list: &str) -> Result<Vec<Point3>, PlateEr
 /// range, default and the paper's value.
 pub fn template() -> &'static str {
     include_str!("case_template.toml")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn line_col_counts_from_one() {
-        assert_eq!(line_col("ab\ncd", 0), (1, 1));
-        assert_eq!(line_col("ab\ncd", 4), (2, 2));
-        assert_eq!(line_col("é\nx", 1), (1, 1));
-    }
 }
