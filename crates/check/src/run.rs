@@ -322,6 +322,7 @@ fn check_once(
             search_distance_mm: 0.5 * opts.bone_size_mm,
             penalty_mpa_per_mm: 10.0 * opts.bone_material.youngs_mpa / opts.bone_size_mm,
             max_normal_angle_deg: 60.0,
+            friction_coefficient: 0.0,
         }),
     }
     timings.push(("model".to_string(), secs(t)));

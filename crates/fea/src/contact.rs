@@ -1,5 +1,6 @@
-//! Frictionless contact between two bodies (the plate paper's plate–bone interface) by the penalty
-//! method with an active set, in small deformation.
+//! Contact between two bodies by the penalty method with an active set, in small deformation:
+//! frictionless (the plate paper's plate–bone interface) or with Coulomb friction (its screw–bone
+//! interface, μ = 0.3).
 //!
 //! Method: penalty contact with an active set (Wriggers, *Computational Contact Mechanics*, 2nd
 //! ed., Springer 2006, §5.2 "penalty method" and §6.3 "active set strategy"), with the gap of each
@@ -28,6 +29,20 @@
 //! share one sparsity pattern that holds every candidate (inactive ones with no value), so the
 //! constraint map, the base assembly, the nested-dissection ordering and the symbolic
 //! factorization are made once and each iteration only refactorizes numerically.
+//!
+//! Friction ([`ContactPair::friction_coefficient`] μ > 0): regularised Coulomb friction by
+//! penalty (Wriggers 2006, the penalty regularisation of the Coulomb law: a tangential "stick"
+//! penalty, and slip at the Coulomb limit), in its one-step (total, not incremental) form suited to
+//! a single static load:
+//! a closed pair's tangential force is `min(K_t·|g_t|, μ·N)` along its relative tangential
+//! displacement `g_t` (the dual-mortar weighted relative displacement projected on the tangent
+//! plane), `K_t` = the normal penalty stiffness and `N` its normal force. A sticking pair gets
+//! two tangential springs; a slipping pair gets the force `μN` against its slip direction as a
+//! load, updated by fixed-point iteration. The loop ends when the open/stick/slip states repeat
+//! and the slip forces and directions change by less than 1e-9 (relative); solves in which only
+//! the slip forces changed reuse the last factorization. Sliding blocks transmit exactly `μN`
+//! (`tests/interfaces.rs`).
+//!
 //! A pressed pair penetrates by `p/K` at contact pressure `p`: choose `K` large against
 //! `E/h` of the bodies (for example 10–100 × `E/h`) and check [`ContactReport::max_penetration_mm`].
 //!
@@ -55,12 +70,14 @@ use jawcad_core::{tol, Point3, Progress, Vector3};
 use crate::boundary::BoundaryFace;
 use crate::solver::PenaltySweep;
 use crate::tie::{body_faces, FaceProjector};
-use crate::{boundary_faces, solve, FeaError, Model, Penalty, Solution, SolveOptions, TetMesh, TetOrder};
+use crate::{
+    boundary_faces, solve, FeaError, Model, NodalForce, Penalty, Solution, SolveOptions, TetMesh, TetOrder,
+};
 
 /// `(node, weight)` terms of one side of a gap.
 type Weights = Vec<(u32, f64)>;
 
-/// One frictionless contact pair.
+/// One contact pair (frictionless, or with Coulomb friction).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactPair {
     /// The body whose surface nodes are checked for penetration (the plate).
@@ -75,6 +92,10 @@ pub struct ContactPair {
     /// Largest angle (degrees) between a slave face's outward normal and the reversed master normal
     /// for the face to count as facing the master (60° is a common choice).
     pub max_normal_angle_deg: f64,
+    /// Coulomb friction coefficient μ (0: frictionless; the paper's screw–bone value is 0.3). The
+    /// tangential (stick) penalty slope is the normal one.
+    #[serde(default)]
+    pub friction_coefficient: f64,
 }
 
 /// The contact problem of [`solve_with_contact`].
@@ -115,6 +136,11 @@ pub struct ContactCandidate {
     pub stiffness_n_per_mm: f64,
     /// Unit outward normal of the master surface at the projection.
     pub normal: Vector3,
+    /// Signed node weights of the gap, slave side positive and master side negative: the relative
+    /// displacement of the pair is `Σ w·u_node`, and `terms` are these weights times `normal`.
+    pub weights: Vec<(u32, f64)>,
+    /// The pair's Coulomb friction coefficient μ.
+    pub friction_coefficient: f64,
 }
 
 impl ContactCandidate {
@@ -122,6 +148,44 @@ impl ContactCandidate {
     pub fn gap_mm(&self, u: &[Vector3]) -> f64 {
         self.initial_gap_mm
             + self.terms.iter().map(|&(d, c)| c * u[(d / 3) as usize][(d % 3) as usize]).sum::<f64>()
+    }
+
+    /// The relative displacement `Σ w·u_node` (mm) of the slave point against the master surface.
+    pub fn relative_displacement_mm(&self, u: &[Vector3]) -> Vector3 {
+        self.weights.iter().map(|&(n, w)| w * u[n as usize]).sum()
+    }
+
+    /// `(dof, coefficient)` terms of the relative displacement along `d`.
+    fn terms_along(&self, d: &Vector3) -> Vec<(u32, f64)> {
+        let mut t = Vec::with_capacity(3 * self.weights.len());
+        for &(n, w) in &self.weights {
+            for a in 0..3 {
+                if d[a] != 0.0 {
+                    t.push((3 * n + a as u32, w * d[a]));
+                }
+            }
+        }
+        t
+    }
+
+    /// Two unit tangents `t₁, t₂` with `(t₁, t₂, n)` right-handed and orthonormal.
+    pub fn tangents(&self) -> (Vector3, Vector3) {
+        let n = self.normal;
+        let a = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let t1 = (a - n * n.dot(&a)).normalize();
+        (t1, n.cross(&t1))
+    }
+
+    /// The stick penalty along the tangent `t`: a spring of the normal stiffness against any
+    /// relative tangential displacement.
+    fn stick_penalty(&self, t: &Vector3) -> Penalty {
+        Penalty { terms: self.terms_along(t), gap_mm: 0.0, stiffness_n_per_mm: self.stiffness_n_per_mm }
+    }
+
+    /// A penalty touching every dof of the pair's nodes (for a sparsity pattern only).
+    fn pattern_penalty(&self) -> Penalty {
+        let terms = self.weights.iter().flat_map(|&(n, w)| (0..3u32).map(move |a| (3 * n + a, w))).collect();
+        Penalty { terms, gap_mm: 0.0, stiffness_n_per_mm: self.stiffness_n_per_mm }
     }
 
     /// The penalty term of this pair when active.
@@ -147,6 +211,9 @@ fn check_pair(mesh: &TetMesh, p: &ContactPair) -> Result<(), FeaError> {
     }
     if !(p.max_normal_angle_deg > 0.0 && p.max_normal_angle_deg <= 180.0) {
         return bad(format!("contact normal angle {} deg must lie in (0, 180]", p.max_normal_angle_deg));
+    }
+    if !(p.friction_coefficient.is_finite() && p.friction_coefficient >= 0.0) {
+        return bad(format!("friction coefficient {} must be finite and ≥ 0", p.friction_coefficient));
     }
     let _ = mesh;
     Ok(())
@@ -284,9 +351,11 @@ pub fn contact_candidates(mesh: &TetMesh, spec: &ContactSpec) -> Result<Vec<Cont
                 }
             };
             let mut terms = Vec::with_capacity(3 * (slave_side.len() + master_side.len()));
+            let mut weights = Vec::with_capacity(slave_side.len() + master_side.len());
             let mut g0 = 0.0;
             for (list, sign) in [(&slave_side, 1.0), (&master_side, -1.0)] {
                 for &(node, w) in list {
+                    weights.push((node, sign * w));
                     g0 += sign * w * n.dot(&x[node as usize].coords);
                     for a in 0..3 {
                         let c = sign * w * n[a];
@@ -305,6 +374,8 @@ pub fn contact_candidates(mesh: &TetMesh, spec: &ContactSpec) -> Result<Vec<Cont
                 area_mm2: a_s,
                 stiffness_n_per_mm: pair.penalty_mpa_per_mm * a_s,
                 normal: n,
+                weights,
+                friction_coefficient: pair.friction_coefficient,
             });
         }
     }
@@ -316,7 +387,8 @@ pub fn contact_candidates(mesh: &TetMesh, spec: &ContactSpec) -> Result<Vec<Cont
 pub struct ContactReport {
     /// Solves made (active-set iterations).
     pub iterations: usize,
-    /// Whether the active set stopped changing within [`ContactSpec::max_iterations`].
+    /// Whether the active set (and, with friction, the stick/slip states and slip forces) stopped
+    /// changing within [`ContactSpec::max_iterations`].
     pub converged: bool,
     /// Contact candidates (slave nodes in range) over all pairs.
     pub candidates: usize,
@@ -334,7 +406,31 @@ pub struct ContactReport {
     pub max_pressure_mpa: f64,
     /// Largest initial overclosure removed strain-free (mm; see the module documentation).
     pub max_initial_overclosure_mm: f64,
+    /// Closed frictional pairs that stick at the end.
+    pub stick_pairs: usize,
+    /// Closed frictional pairs that slip at the end.
+    pub slip_pairs: usize,
+    /// Sum of the magnitudes of the frictional pairs' tangential forces (N).
+    pub total_tangential_force_n: f64,
+    /// Numeric factorizations made (direct solver): solves whose closed and sticking pairs were
+    /// those of the solve before reuse its factorization, as only the friction forces changed.
+    pub refactorizations: usize,
 }
+
+/// State of a contact candidate in the active-set loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PairState {
+    /// Gap open: no force.
+    Open,
+    /// Closed; a frictional pair also sticks (tangential springs).
+    Stick,
+    /// Closed and slipping: the friction force `μ·N` opposes the slip.
+    Slip,
+}
+
+/// Relative tolerance of the friction loop: a stick force within `μN·(1 + tol)` still sticks, and
+/// the slip forces have settled when they change by less than this fraction.
+const FRICTION_REL_TOL: f64 = 1e-9;
 
 /// Solves `model` with the frictionless contact pairs of `spec` by penalty and active set (see the
 /// module documentation). The model must be supported without the contact (each body held against
@@ -360,57 +456,151 @@ pub fn solve_with_contact(
         }
     }
     let cands = contact_candidates(&model.mesh, spec)?;
-    // Touching (within the length tolerance) or penetrating pairs start active.
-    let mut active: Vec<bool> = cands.iter().map(|c| c.initial_gap_mm <= tol::LENGTH_EPS_MM).collect();
+    let frictional = cands.iter().any(|c| c.friction_coefficient > 0.0);
+    // Touching (within the length tolerance) or penetrating pairs start closed (and sticking).
+    let mut state: Vec<PairState> = cands
+        .iter()
+        .map(|c| if c.initial_gap_mm <= tol::LENGTH_EPS_MM { PairState::Stick } else { PairState::Open })
+        .collect();
+    // Slip pairs: friction force magnitude (N) and the unit slip direction it opposes.
+    let mut slip: Vec<(f64, Vector3)> = vec![(0.0, Vector3::zeros()); cands.len()];
+    let tangents: Vec<(Vector3, Vector3)> = cands.iter().map(|c| c.tangents()).collect();
     let mut work = model.clone();
     let base = work.penalties.len();
+    let fbase = work.forces.len();
     let mut history = Vec::new();
     let mut converged = false;
+    let mut refactorizations = 0usize;
     let mut sol;
     let mut gaps;
     // Direct solver: one pattern holding every candidate, ordered and analysed once.
-    let all: Vec<Penalty> = cands.iter().map(|c| c.penalty()).collect();
-    let mut sweep = PenaltySweep::new(model, &all, opts, progress)?;
+    let pattern: Vec<Penalty> = cands
+        .iter()
+        .map(|c| if c.friction_coefficient > 0.0 { c.pattern_penalty() } else { c.penalty() })
+        .collect();
+    let mut sweep = PenaltySweep::new(model, &pattern, opts, progress)?;
+    let mut last_matrix_state: Option<Vec<bool>> = None;
     loop {
         work.penalties.truncate(base);
-        work.penalties.extend(cands.iter().zip(&active).filter(|(_, &a)| a).map(|(c, _)| c.penalty()));
+        work.forces.truncate(fbase);
+        for (i, c) in cands.iter().enumerate() {
+            match state[i] {
+                PairState::Open => {}
+                PairState::Stick => {
+                    work.penalties.push(c.penalty());
+                    if c.friction_coefficient > 0.0 {
+                        work.penalties.push(c.stick_penalty(&tangents[i].0));
+                        work.penalties.push(c.stick_penalty(&tangents[i].1));
+                    }
+                }
+                PairState::Slip => {
+                    work.penalties.push(c.penalty());
+                    // The friction force on the slave side opposes the slip (−F·ŝ, weighted).
+                    let (f, dir) = slip[i];
+                    for &(n, w) in &c.weights {
+                        work.forces.push(NodalForce { node: n, force_n: -f * w * dir });
+                    }
+                }
+            }
+        }
+        // The matrix depends on which pairs are closed and which stick, not on the slip forces.
+        let matrix_state: Vec<bool> =
+            state.iter().flat_map(|s| [*s != PairState::Open, *s == PairState::Stick]).collect();
+        let refactor = last_matrix_state.as_ref() != Some(&matrix_state);
         sol = match &mut sweep {
-            Some(s) => s.solve(&work, &work.penalties[base..], opts, progress)?,
+            Some(s) => {
+                s.solve(&work, &work.penalties[base..], &work.forces[fbase..], refactor, opts, progress)?
+            }
             None => solve(&work, opts, progress)?,
         };
+        if refactor {
+            refactorizations += 1;
+        }
+        last_matrix_state = Some(matrix_state);
         gaps = cands.iter().map(|c| c.gap_mm(&sol.displacement_mm)).collect::<Vec<f64>>();
-        history.push(active.iter().filter(|&&a| a).count());
-        // Pairs penetrating by more than the length tolerance are active next (an active one is
+        history.push(state.iter().filter(|s| **s != PairState::Open).count());
+        // Pairs penetrating by more than the length tolerance are closed next (a closed one is
         // then pressed: its penalty force pushes); touching pairs whose gap is a round-off
-        // ±1e-16 mm are not, so that they cannot flip back and forth.
-        let next: Vec<bool> = gaps.iter().map(|&g| g < -tol::LENGTH_EPS_MM).collect();
-        if next == active {
+        // ±1e-16 mm are not, so that they cannot flip back and forth. A closed frictional pair
+        // sticks while its tangential spring force is within μ times its normal force, and slips
+        // otherwise, carrying μ times its normal force against the slip.
+        let mut next = Vec::with_capacity(cands.len());
+        let mut next_slip = slip.clone();
+        for (i, c) in cands.iter().enumerate() {
+            if gaps[i] >= -tol::LENGTH_EPS_MM {
+                next.push(PairState::Open);
+                continue;
+            }
+            if c.friction_coefficient == 0.0 {
+                next.push(PairState::Stick);
+                continue;
+            }
+            let limit = c.friction_coefficient * c.stiffness_n_per_mm * (-gaps[i]);
+            let r = c.relative_displacement_mm(&sol.displacement_mm);
+            let gt = r - c.normal * c.normal.dot(&r);
+            let stick_force = c.stiffness_n_per_mm * gt.norm();
+            let was_slipping = state[i] == PairState::Slip;
+            if stick_force <= limit * (1.0 + FRICTION_REL_TOL) && !(was_slipping && stick_force > limit) {
+                next.push(PairState::Stick);
+            } else {
+                next.push(PairState::Slip);
+                let dir = if gt.norm() > 0.0 { gt / gt.norm() } else { slip[i].1 };
+                next_slip[i] = (limit, dir);
+            }
+        }
+        let forces_settled = (0..cands.len()).filter(|&i| next[i] == PairState::Slip).all(|i| {
+            let ((f0, d0), (f1, d1)) = (slip[i], next_slip[i]);
+            (f1 - f0).abs() <= FRICTION_REL_TOL * f1.max(f64::MIN_POSITIVE)
+                && (d1 - d0).norm() <= FRICTION_REL_TOL
+        });
+        if next == state && forces_settled {
             converged = true;
             break;
         }
         if history.len() >= spec.max_iterations {
             break;
         }
-        active = next;
+        state = next;
+        slip = next_slip;
     }
+    let closed = |i: usize| state[i] != PairState::Open;
     let mut rep = ContactReport {
         iterations: history.len(),
         converged,
         candidates: cands.len(),
-        active_pairs: active.iter().filter(|&&a| a).count(),
+        active_pairs: (0..cands.len()).filter(|&i| closed(i)).count(),
         active_history: history,
         max_penetration_mm: gaps.iter().fold(0.0f64, |m, &g| m.max(-g)),
         total_normal_force_n: 0.0,
         active_area_mm2: 0.0,
         max_pressure_mpa: 0.0,
         max_initial_overclosure_mm: cands.iter().map(|c| c.initial_overclosure_mm).fold(0.0, f64::max),
+        stick_pairs: 0,
+        slip_pairs: 0,
+        total_tangential_force_n: 0.0,
+        refactorizations,
     };
-    for ((c, &a), &g) in cands.iter().zip(&active).zip(&gaps) {
-        if a {
+    for (i, (c, &g)) in cands.iter().zip(&gaps).enumerate() {
+        if closed(i) {
             let f = c.stiffness_n_per_mm * g.abs();
             rep.total_normal_force_n += f;
             rep.active_area_mm2 += c.area_mm2;
             rep.max_pressure_mpa = rep.max_pressure_mpa.max(f / c.area_mm2);
+        }
+        if frictional && c.friction_coefficient > 0.0 {
+            match state[i] {
+                PairState::Stick => {
+                    rep.stick_pairs += 1;
+                    let r = c.relative_displacement_mm(&sol.displacement_mm);
+                    rep.total_tangential_force_n +=
+                        c.stiffness_n_per_mm * (r - c.normal * c.normal.dot(&r)).norm();
+                }
+                PairState::Slip => {
+                    rep.slip_pairs += 1;
+                    rep.total_tangential_force_n += slip[i].0;
+                }
+                PairState::Open => {}
+            }
         }
     }
     Ok((sol, rep))

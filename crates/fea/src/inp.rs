@@ -26,8 +26,8 @@
 //!
 //! Contact pairs from [`InpOptions::contact`] are written as element-face surfaces of the faces the
 //! contact search of [`crate::contact`] selects, `*CONTACT PAIR, TYPE=SURFACE TO SURFACE`
-//! (frictionless: no `*FRICTION`) and `*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR` with the
-//! spec's penalty slope (MPa/mm). Provenance is written as `**` comment lines.
+//! and `*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR` with the spec's penalty slope (MPa/mm);
+//! a frictional pair adds `*FRICTION` with μ and the same slope as the stick slope. Provenance is written as `**` comment lines.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -410,6 +410,14 @@ fn build_deck(model: &Model, opts: &InpOptions) -> Result<Deck, FeaError> {
             "*SURFACE INTERACTION, NAME={iname}\n*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR\n{}\n",
             num(spec.penalty_mpa_per_mm)
         ));
+        if spec.friction_coefficient > 0.0 {
+            // μ and the stick slope (MPa/mm), the normal penalty's as in crate::contact.
+            out.push_str(&format!(
+                "*FRICTION\n{}, {}\n",
+                num(spec.friction_coefficient),
+                num(spec.penalty_mpa_per_mm)
+            ));
+        }
         contact_report.push((faces.slave.len(), faces.master.len()));
     }
 

@@ -220,7 +220,7 @@ pub struct EmbedBc {
     pub host: u32,
 }
 
-/// A frictionless contact pair (penalty, active set).
+/// A contact pair (penalty, active set; frictionless or with Coulomb friction).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ContactBc {
     /// Its key (`contact[0]`).
@@ -233,6 +233,8 @@ pub struct ContactBc {
     pub search_distance_mm: f64,
     /// Penalty (MPa/mm); default 10·E(master)/size(master).
     pub penalty_mpa_per_mm: f64,
+    /// Coulomb friction coefficient μ; default 0 (frictionless).
+    pub friction: f64,
 }
 
 /// A parsed, validated job file.
@@ -350,6 +352,7 @@ struct RawContact {
     master: String,
     search_distance_mm: Option<f64>,
     penalty_mpa_per_mm: Option<f64>,
+    friction: Option<f64>,
 }
 
 fn job_err(file: &str, key: &str, problem: impl Into<String>) -> FeaError {
@@ -629,6 +632,13 @@ pub fn parse_job(src: &str, path: &Path) -> Result<JobFile, FeaError> {
                 "penalty_mpa_per_mm",
                 10.0 * mb.material.youngs_mpa / mb.size_mm,
             )?,
+            friction: match r.friction {
+                Some(x) if !(x.is_finite() && x >= 0.0) => {
+                    return Err(job_err(f, &format!("{k}.friction"), format!("{x}: must be ≥ 0")))
+                }
+                Some(x) => x,
+                None => 0.0,
+            },
             key: k,
             slave: s,
             master: m,
@@ -1041,6 +1051,7 @@ pub fn run_job(
             search_distance_mm: c.search_distance_mm,
             penalty_mpa_per_mm: c.penalty_mpa_per_mm,
             max_normal_angle_deg: 60.0,
+            friction_coefficient: c.friction,
         })
         .collect();
     timings.push(("model".to_string(), secs(t)));

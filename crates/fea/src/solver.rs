@@ -313,19 +313,34 @@ impl PenaltySweep {
         }))
     }
 
-    /// Solves `model` — the model of [`PenaltySweep::new`] with `active` (a subset of the
-    /// candidates) appended to its penalties, used for the reactions — reusing the ordering and
-    /// the symbolic factorization of the earlier solves.
+    /// Solves `model` — the model of [`PenaltySweep::new`] with `active` (penalties on the dofs of
+    /// the candidates) appended to its penalties and `extra_forces` to its forces, used for the
+    /// reactions — reusing the ordering and the symbolic factorization of the earlier solves.
+    /// With `refactor` false the last numeric factorization is reused too: the caller guarantees
+    /// that `active` is the previous call's (only the forces changed).
     pub(crate) fn solve(
         &mut self,
         model: &Model,
         active: &[crate::Penalty],
+        extra_forces: &[crate::NodalForce],
+        refactor: bool,
         opts: &SolveOptions,
         progress: &dyn Progress,
     ) -> Result<Solution, FeaError> {
         let t0 = Instant::now();
         let mut sys = self.base.clone();
         crate::assembly::add_penalties(&mut sys, &self.map, active);
+        for f in extra_forces {
+            if f.node as usize >= model.mesh.num_nodes() || !f.force_n.iter().all(|v| v.is_finite()) {
+                return Err(FeaError::InvalidModel { what: format!("contact force on node {}", f.node) });
+            }
+            for a in 0..3 {
+                let (idx, coef, _) = self.map.terms(3 * f.node as usize + a);
+                for (&r, &c) in idx.iter().zip(coef) {
+                    sys.rhs[r as usize] += c * f.force_n[a];
+                }
+            }
+        }
         let assembly_s = std::mem::take(&mut self.setup_s) + t0.elapsed().as_secs_f64();
         let mut report = new_report(model, &self.map, &sys, SolverKind::Cholesky, assembly_s);
         let ur = if sys.n == 0 {
@@ -336,7 +351,9 @@ impl PenaltySweep {
                     report.ordering = Some(self.ordering);
                     report.nnz_l = f.symbolic.len_val();
                     report.peak_memory_estimate_bytes = self.memory_bytes;
-                    f.refactor(&sys, &self.node_of, &mut report, progress)?;
+                    if refactor {
+                        f.refactor(&sys, &self.node_of, &mut report, progress)?;
+                    }
                 }
                 None => {
                     self.factor =

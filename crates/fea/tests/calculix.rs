@@ -234,6 +234,7 @@ fn penalty_springs_match_calculix() {
             search_distance_mm: 0.5,
             penalty_mpa_per_mm: 10_000.0,
             max_normal_angle_deg: 60.0,
+            friction_coefficient: 0.0,
         }],
         max_iterations: 10,
     };
@@ -266,6 +267,7 @@ fn frictionless_contact_pair_matches_calculix_surface_to_surface_contact() {
         search_distance_mm: 0.5,
         penalty_mpa_per_mm: k,
         max_normal_angle_deg: 60.0,
+        friction_coefficient: 0.0,
     };
     for order in [TetOrder::Linear, TetOrder::Quadratic] {
         let model = stacked_blocks(order, [4, 4, 2], -0.01);

@@ -391,6 +391,7 @@ fn pair(k: f64) -> ContactSpec {
             search_distance_mm: 0.5,
             penalty_mpa_per_mm: k,
             max_normal_angle_deg: 60.0,
+            friction_coefficient: 0.0,
         }],
         max_iterations: 10,
     }
@@ -502,6 +503,95 @@ fn active_set_iterations_reusing_the_factorization_match_fresh_solves() {
     let (sol_cg, rep_cg) = solve_with_contact(&model, &spec, &cg, &NoProgress).unwrap();
     assert_eq!(rep_cg.active_history, rep.active_history);
     assert!(diff(&sol.displacement_mm, &sol_cg.displacement_mm) < 1e-8 * umax, "cg");
+}
+
+/// Two blocks (bottom 0 ≤ z ≤ 5, top 5 ≤ z ≤ 10) clamped at z = 0, the top face pressed down by
+/// `delta` and moved sideways by `shift` in x; the interface is frictional contact (μ) or a tie.
+fn sheared_blocks(delta: f64, shift: f64) -> Model {
+    let g = GridOptions { divisions: [3, 3, 2], order: TetOrder::Quadratic };
+    let a = box_mesh(Point3::origin(), [10.0, 10.0, 5.0], &g).unwrap();
+    let b = box_mesh(Point3::new(0.0, 0.0, 5.0), [10.0, 10.0, 5.0], &g).unwrap();
+    let mut model = two_body(a, &b);
+    for n in nodes_where(&model, |p| p.z == 0.0, None) {
+        for axis in 0..3 {
+            fix(&mut model, n, axis, 0.0);
+        }
+    }
+    for n in nodes_where(&model, |p| p.z == 10.0, None) {
+        fix(&mut model, n, 0, shift);
+        fix(&mut model, n, 1, 0.0);
+        fix(&mut model, n, 2, -delta);
+    }
+    model
+}
+
+fn friction_pair(mu: f64) -> ContactSpec {
+    let mut spec = pair(10_000.0);
+    spec.pairs[0].friction_coefficient = mu;
+    spec.max_iterations = 60;
+    spec
+}
+
+/// Sum of the reactions (N) along `axis` at the nodes with z = 10 (the top face).
+fn top_reaction(model: &Model, reactions: &[f64], axis: u8) -> f64 {
+    let x = model.mesh.nodes();
+    model
+        .fixed
+        .iter()
+        .zip(reactions)
+        .filter(|(f, _)| f.axis == axis && x[f.node as usize].z == 10.0)
+        .map(|(_, r)| r)
+        .sum()
+}
+
+/// Coulomb friction. Sliding far (0.05 mm, against a stick limit of μ·p/K ≈ 3e-5 mm), every
+/// closed pair slips, and the top block's equilibrium in x gives the closed form: the shear it
+/// transmits equals μ times the normal force. Frictionless, it transmits none.
+#[test]
+fn sliding_blocks_transmit_mu_times_the_normal_force() {
+    let model = sheared_blocks(0.01, 0.05);
+    let mu = 0.3;
+    let (sol, rep) =
+        solve_with_contact(&model, &friction_pair(mu), &SolveOptions::default(), &NoProgress).unwrap();
+    eprintln!("{rep:?}");
+    assert!(rep.converged, "{rep:?}");
+    assert!(rep.active_pairs > 0 && rep.slip_pairs == rep.active_pairs && rep.stick_pairs == 0, "{rep:?}");
+    assert!(rep.refactorizations < rep.iterations, "slip-force updates reuse the factor: {rep:?}");
+    let rx = top_reaction(&model, &sol.reactions_n, 0);
+    let rz = top_reaction(&model, &sol.reactions_n, 2);
+    let n = rep.total_normal_force_n;
+    assert!((rz.abs() - n).abs() < 1e-6 * n, "normal force {n} vs top reaction {rz}");
+    // Every slipping pair carries exactly μ times its normal force (to the loop's tolerance) ...
+    assert!((rep.total_tangential_force_n - mu * n).abs() < 1e-6 * mu * n, "{rep:?}");
+    // ... along its own slip direction, which the blocks' lateral (Poisson) motion tilts off x by
+    // a few thousandths of a radian: the x resultant is μN to 1e-4 and never more.
+    assert!(rx.abs() <= mu * n * (1.0 + 1e-9), "friction {rx} exceeds μN = {}", mu * n);
+    assert!((rx.abs() - mu * n).abs() < 1e-4 * mu * n, "friction {rx} vs μN = {}", mu * n);
+    // The interface drags the top block back (−x): its support pushes it forward.
+    assert!(rx > 0.0);
+    let (sol0, rep0) =
+        solve_with_contact(&model, &friction_pair(0.0), &SolveOptions::default(), &NoProgress).unwrap();
+    assert!(top_reaction(&model, &sol0.reactions_n, 0).abs() < 1e-9 * n, "{rep0:?}");
+    assert_eq!(rep0.slip_pairs + rep0.stick_pairs, 0);
+}
+
+/// A small shift (1 µm: interface shear far below μp) sticks everywhere, and the sticking interface
+/// then carries what a bonded (tied) interface carries, up to the penalty's compliance (1/K =
+/// 1e-4 mm/MPa against the blocks' H/G ≈ 0.03 mm/MPa).
+#[test]
+fn sticking_blocks_carry_the_shear_of_a_tied_interface() {
+    let model = sheared_blocks(0.01, 0.001);
+    let (sol, rep) =
+        solve_with_contact(&model, &friction_pair(0.3), &SolveOptions::default(), &NoProgress).unwrap();
+    assert!(rep.converged && rep.stick_pairs == rep.active_pairs && rep.slip_pairs == 0, "{rep:?}");
+    let mut tied = model.clone();
+    add_tie(&mut tied, 1, 0, &TieOptions { tolerance_mm: 1e-6 }).unwrap();
+    let t = solve(&tied, &SolveOptions::default(), &NoProgress).unwrap();
+    let (rx, rx_tied) = (top_reaction(&model, &sol.reactions_n, 0), top_reaction(&tied, &t.reactions_n, 0));
+    eprintln!("stick {rx} N, tied {rx_tied} N; {rep:?}");
+    assert!(rx_tied.abs() > 0.1);
+    assert!((rx - rx_tied).abs() < 0.01 * rx_tied.abs(), "stick {rx} vs tied {rx_tied}");
+    assert!(rx.abs() < 0.3 * rep.total_normal_force_n);
 }
 
 #[test]
