@@ -127,8 +127,18 @@ fn run_ccx(model: &Model, sol: &jawcad_fea::Solution) {
         println!("  ccx: cannot write the deck: {e}");
         return;
     }
+    // CPU time and peak memory through GNU time where it exists (the wall time on a loaded machine
+    // says little about a mostly single-threaded solver).
+    let gnu_time = std::path::Path::new("/usr/bin/time").exists();
+    let mut cmd = if gnu_time {
+        let mut c = std::process::Command::new("/usr/bin/time");
+        c.args(["-f", "JAWCAD_TIME %e %U %S %M", "ccx"]);
+        c
+    } else {
+        std::process::Command::new("ccx")
+    };
     let t = std::time::Instant::now();
-    let out = std::process::Command::new("ccx")
+    let out = cmd
         .arg("-i")
         .arg("bench")
         .current_dir(dir.path())
@@ -138,8 +148,17 @@ fn run_ccx(model: &Model, sol: &jawcad_fea::Solution) {
     match out {
         Ok(o) if o.status.success() => {
             let ours = sol.displacement_mm.iter().fold(0.0f64, |m, u| m.max(u.norm()));
+            let stderr = String::from_utf8_lossy(&o.stderr);
+            let cpu = stderr.lines().find_map(|l| l.strip_prefix("JAWCAD_TIME ")).map(|l| {
+                let v: Vec<f64> = l.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+                match v.as_slice() {
+                    [_, u, s, m] => format!(", {:.2}s CPU (user+sys), peak {:.0} MiB", u + s, m / 1024.0),
+                    _ => String::new(),
+                }
+            });
             println!(
-                "  ccx: {wall:.2}s wall on the same model (ours {:.2}s); our max |u| {ours:.6e} mm",
+                "  ccx: {wall:.2}s wall{} on the same model (ours {:.2}s wall); our max |u| {ours:.6e} mm",
+                cpu.unwrap_or_default(),
                 sol.report.total_s
             );
         }
