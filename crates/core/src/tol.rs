@@ -109,3 +109,26 @@ pub const CONSTRAINT_COEF_REL: f64 = 1e-12;
 /// with master edges carry ~1e-15 of round-off; a face overhanging the master by 1e-6 of its area
 /// (a 1 µm strip on a 1 mm face) is treated as covered, anything more falls back to node-to-surface.
 pub const MORTAR_COVERAGE_REL: f64 = 1e-6;
+
+/// Relative slack on the squared radius of a morphological ball (`d² ≤ r² · (1 + tol)`): a voxel at
+/// exactly the radius (a radius that is a whole multiple of the spacing, e.g. 0.6 mm at 0.3 mm
+/// voxels) is in the ball whatever the rounding of `spacing²` in the `f32` distance transform
+/// (relative error ~1e-7 per operation). 1e-5 is far above that round-off and far below the next
+/// voxel's distance (at least 1/(2·n²) relative for n voxels of radius; n < 200).
+pub const MORPH_RADIUS_REL_TOL: f64 = 1e-5;
+
+/// Distance (mm) along the slice normal below which two DICOM slices of one series count as lying at
+/// the same position (a duplicated slice, or two acquisitions mixed in one series). Positions are
+/// printed with at least 3–6 decimals; 1 µm is above that rounding and far below any slice step.
+pub const SLICE_POSITION_EPS_MM: f64 = 1e-3;
+
+/// Ratio of a slice-to-slice step to the series' median step from which the step counts as missing
+/// slices rather than uneven spacing: a missing slice doubles the step (ratio 2); 1.5 splits the
+/// difference between an unevenly spaced step and a gap of one slice.
+pub const MISSING_SLICE_STEP_RATIO: f64 = 1.5;
+
+/// Largest sideways offset of a DICOM slice from the normal through the first slice, as a fraction of
+/// the pixel spacing, that still counts as no gantry tilt. Positions are printed with limited decimals
+/// (0.005 mm at two decimals, 0.5 % of a 1 mm pixel); an offset of 5 % of a pixel is above that and
+/// below anything that shifts a surface visibly.
+pub const GANTRY_TILT_SHIFT_PX: f64 = 0.05;

@@ -1,406 +1,422 @@
-//! A minimal reader for a folder of uncompressed CT slices, after DICOM PS3.10 (file format) and PS3.5
-//! (implicit and explicit VR little endian, sequences of undefined length), with the geometry of PS3.3
-//! C.7.6.2 (image plane module): ImagePositionPatient, ImageOrientationPatient and PixelSpacing in
-//! patient LPS mm.
+//! Reading a folder of CT slices as one volume of HU in patient LPS, after DICOM PS3.10 (file format),
+//! PS3.5 (encodings, transfer syntaxes), PS3.3 C.7.6.2 (image plane: ImagePositionPatient,
+//! ImageOrientationPatient, PixelSpacing, in patient LPS mm), C.7.6.3 (image pixel) and C.11.1
+//! (modality LUT: RescaleSlope, RescaleIntercept).
 //!
-//! Slices are grouped by SeriesInstanceUID (several series are an error that lists them, unless one
-//! is chosen), sorted along the slice normal `row × column`, and stacked into a volume whose k axis is
-//! that normal; the spacing between slices comes from the positions (checked to be uniform), not from
-//! SliceThickness. Stored values are masked to BitsStored, sign-extended when PixelRepresentation is 1,
-//! and rescaled to HU by RescaleSlope and RescaleIntercept (rounded, clamped to `i16`).
-//!
-//! Compressed transfer syntaxes, multi-frame images and colour images are refused with an error naming
-//! the file; files that are not DICOM at all (no "DICM" and no plausible dataset) or hold no pixel data
-//! (structure sets, DICOMDIR) are skipped and listed in the report.
+//! What it does, in order:
+//! 1. **Header pass** (parallel): the first 64 KiB of every regular file in the folder (not recursive)
+//!    are parsed up to PixelData. Files without the "DICM" prefix that are not a plausible bare dataset
+//!    are skipped and counted (`n_not_dicom`); DICOM objects without image attributes (DICOMDIR,
+//!    structure sets, reports) are skipped and counted (`n_not_image`). A file that starts as DICOM but
+//!    ends early is an error ([`DicomError::Truncated`]), whatever series it belongs to.
+//! 2. **Series choice**: slices are grouped by SeriesInstanceUID. One series is read; several are an
+//!    error listing each (UID, number, description, slice count, size) unless
+//!    [`DicomReadOptions::series`] picks one by UID, unique UID prefix or SeriesNumber.
+//! 3. **Checks** of the chosen series, each an error naming the file: a slice without PixelData;
+//!    Rows, Columns, ImageOrientationPatient or PixelSpacing differing from the first slice;
+//!    multi-frame or colour images; bits other than 8 or 16 allocated; unusable rescale values
+//!    (slope 0, not a number). RescaleSlope and RescaleIntercept missing (or empty) default to 1 and 0
+//!    for modality CT (and files without a modality), counted in `n_rescale_defaulted`; for another
+//!    modality their absence is an error ([`DicomError::MissingTag`]): its values are not HU.
+//! 4. **Stacking** along the slice normal `row × column` ([`crate::dicom_geometry`]): duplicates,
+//!    missing slices, uneven spacing and gantry tilt are found and handled by
+//!    [`SpacingPolicy`] and [`TiltPolicy`].
+//! 5. **Pixel pass** (parallel, one slice per task, assembled by index so the result does not depend on
+//!    the thread count): each file is read whole, optionally hashed (SHA-256), and its stored values
+//!    masked to BitsStored at HighBit, sign-extended for PixelRepresentation 1, rescaled to HU, rounded
+//!    and clamped to `i16` (clamped voxels are counted).
 
-use crate::dicom_write::{EXPLICIT_VR_LE, IMPLICIT_VR_LE};
+use crate::dicom_geometry::{self, Placed, SpacingPolicy, SpacingReport, TiltPolicy, TiltReport};
+use crate::dicom_parse::{parse_header, Parsed, PixelLoc, SliceHeader, HEADER_PREFIX};
+use crate::dicom_pixels::{load_slice, PixelLayout};
+use crate::error::SeriesSummary;
 use crate::DicomError;
 use jawcad_core::{tol, Matrix3, Point3, Vector3};
 use jawcad_volume::Volume;
+use rayon::prelude::*;
 use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// Options of [`read_dicom_series`].
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct DicomReadOptions {
-    /// Which SeriesInstanceUID to read when the folder holds several (`None`: the folder must hold one).
-    pub series_uid: Option<String>,
+/// Which series of a folder to read.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum SeriesSelect {
+    /// The folder must hold exactly one series (the default).
+    #[default]
+    Only,
+    /// The series whose SeriesInstanceUID equals this, or else the one series whose UID starts with it.
+    Uid(String),
+    /// The one series with this SeriesNumber (0020,0011).
+    Number(i64),
 }
 
-/// What [`read_dicom_series`] found.
+impl SeriesSelect {
+    /// From a command-line argument: digits only (no dot) is a series number, anything else a UID or
+    /// UID prefix.
+    pub fn from_arg(s: &str) -> Self {
+        match s.trim().parse::<i64>() {
+            Ok(n) if !s.contains('.') => SeriesSelect::Number(n),
+            _ => SeriesSelect::Uid(s.trim().to_string()),
+        }
+    }
+}
+
+/// Whether the pixel pass hashes each file (for provenance).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum InputHash {
+    /// SHA-256 of every file of the series (the default; about 0.1 s per 200 MB with SHA-NI).
+    #[default]
+    Sha256,
+    /// No hashes.
+    None,
+}
+
+/// Options of [`read_dicom_series`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DicomReadOptions {
+    /// Which series to read.
+    pub series: SeriesSelect,
+    /// Uneven spacing and missing slices.
+    pub spacing: SpacingPolicy,
+    /// Gantry tilt.
+    pub tilt: TiltPolicy,
+    /// HU given to voxels that resampling takes from outside the scanned slices (default −1024, air).
+    pub pad_hu: i16,
+    /// Hash the input files.
+    pub hash: InputHash,
+}
+
+impl Default for DicomReadOptions {
+    /// One series, uneven spacing refused, tilt resampled, padding −1024 HU, SHA-256 hashes.
+    fn default() -> Self {
+        DicomReadOptions {
+            series: SeriesSelect::Only,
+            spacing: SpacingPolicy::Refuse,
+            tilt: TiltPolicy::Resample,
+            pad_hu: -1024,
+            hash: InputHash::Sha256,
+        }
+    }
+}
+
+/// What [`read_dicom_series`] found and did.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct DicomSeriesInfo {
     /// The series read.
     pub series_instance_uid: String,
-    /// Slices stacked.
+    /// Its SeriesNumber.
+    pub series_number: Option<i64>,
+    /// Its SeriesDescription.
+    pub series_description: String,
+    /// Its Modality.
+    pub modality: String,
+    /// Slices (files) read.
     pub n_slices: usize,
-    /// Files skipped as not DICOM images, with the reason.
+    /// Voxel counts of the volume (k differs from `n_slices` after resampling along the normal).
+    pub dims: [usize; 3],
+    /// Every series in the folder (the one read included).
+    pub series_in_folder: Vec<SeriesSummary>,
+    /// Files skipped, each "path: reason".
     pub skipped: Vec<String>,
-    /// Transfer syntaxes seen (`"none (no meta header)"` for bare implicit-VR datasets).
+    /// Files skipped as not DICOM.
+    pub n_not_dicom: usize,
+    /// DICOM files skipped as not images.
+    pub n_not_image: usize,
+    /// Transfer syntaxes of the slices read (`"none (no meta header)"` for bare datasets).
     pub transfer_syntaxes: Vec<String>,
-    /// Spacing between slice positions (mm).
+    /// Spacing between the volume's slices (mm).
     pub slice_spacing_mm: f64,
     /// SliceThickness of the first slice, when given (mm).
     pub slice_thickness_mm: Option<f64>,
-    /// RescaleSlope and RescaleIntercept of the first slice.
+    /// Slice positions and what was done about them.
+    pub spacing: SpacingReport,
+    /// Gantry tilt and what was done about it.
+    pub tilt: TiltReport,
+    /// RescaleSlope and RescaleIntercept of the first slice (after defaults).
     pub rescale: [f64; 2],
+    /// Whether some slice has another slope or intercept (each slice uses its own).
+    pub rescale_varies: bool,
+    /// Slices whose RescaleSlope or RescaleIntercept was missing and defaulted (1, 0).
+    pub n_rescale_defaulted: usize,
     /// Voxels whose HU fell outside `i16` and were clamped.
     pub n_clamped: usize,
+    /// The slice files in order along the normal.
+    pub files: Vec<PathBuf>,
+    /// SHA-256 of each file of `files`, lower-case hex (empty with [`InputHash::None`]).
+    pub file_sha256: Vec<String>,
 }
 
-const TAG_PIXEL_DATA: u32 = 0x7FE0_0010;
-
-/// Header fields of one slice and its raw pixel bytes.
+/// A slice of the chosen series, checked.
 struct Slice {
-    path: PathBuf,
-    series: String,
-    ts: String,
-    rows: usize,
-    cols: usize,
-    bits_stored: u16,
-    signed: bool,
-    slope: f64,
-    intercept: f64,
+    h: Box<SliceHeader>,
     ipp: Vector3,
-    iop: [f64; 6],
-    pixel_spacing: [f64; 2],
-    thickness: Option<f64>,
-    pixels: Vec<u8>,
+    layout: PixelLayout,
+    rescale_defaulted: bool,
 }
 
-/// Explicit-VR element types with a 2-byte reserved field and a 4-byte length.
-fn long_vr(vr: &[u8]) -> bool {
-    matches!(
-        vr,
-        b"OB" | b"OW" | b"OF" | b"OD" | b"OL" | b"OV" | b"SQ" | b"UT" | b"UN" | b"UC" | b"UR" | b"SV" | b"UV"
-    )
+/// Lists the regular files of `dir`, sorted by path.
+pub(crate) fn list_files(dir: &Path) -> Result<Vec<PathBuf>, DicomError> {
+    let mut files = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| DicomError::io(dir, e))? {
+        let e = e.map_err(|e| DicomError::io(dir, e))?;
+        let p = e.path();
+        if p.is_file() {
+            files.push(p);
+        }
+    }
+    files.sort();
+    Ok(files)
 }
 
-struct Parser<'a> {
-    b: &'a [u8],
-    pos: usize,
-    explicit: bool,
-    path: &'a Path,
+fn header_of(path: &Path) -> Result<Parsed, DicomError> {
+    let mut f = std::fs::File::open(path).map_err(|e| DicomError::io(path, e))?;
+    let len = f.metadata().map_err(|e| DicomError::io(path, e))?.len();
+    let mut prefix = Vec::with_capacity(HEADER_PREFIX.min(len as usize));
+    (&mut f).take(HEADER_PREFIX as u64).read_to_end(&mut prefix).map_err(|e| DicomError::io(path, e))?;
+    parse_header(path, &prefix, len)
 }
 
-impl Parser<'_> {
-    fn err(&self, what: impl std::fmt::Display) -> DicomError {
-        DicomError::format(self.path, format!("at byte {}: {what}", self.pos))
-    }
-    fn u16(&self, at: usize) -> Result<u16, DicomError> {
-        self.b.get(at..at + 2).map(|s| u16::from_le_bytes([s[0], s[1]])).ok_or_else(|| self.err("truncated"))
-    }
-    fn u32(&self, at: usize) -> Result<u32, DicomError> {
-        self.b
-            .get(at..at + 4)
-            .map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
-            .ok_or_else(|| self.err("truncated"))
-    }
-
-    /// Reads one element header: (tag, length), leaving `pos` at the value.
-    fn header(&mut self) -> Result<(u32, u32), DicomError> {
-        let tag = ((self.u16(self.pos)? as u32) << 16) | self.u16(self.pos + 2)? as u32;
-        // Items and delimiters have no VR in either encoding.
-        if tag >> 16 == 0xFFFE || !self.explicit {
-            let len = self.u32(self.pos + 4)?;
-            self.pos += 8;
-            return Ok((tag, len));
-        }
-        let vr = self.b.get(self.pos + 4..self.pos + 6).ok_or_else(|| self.err("truncated"))?;
-        if long_vr(vr) {
-            let len = self.u32(self.pos + 8)?;
-            self.pos += 12;
-            Ok((tag, len))
-        } else {
-            let len = self.u16(self.pos + 6)? as u32;
-            self.pos += 8;
-            Ok((tag, len))
-        }
-    }
-
-    /// Skips a value of defined length.
-    fn skip(&mut self, len: u32) -> Result<(), DicomError> {
-        let end = self.pos.checked_add(len as usize).filter(|&e| e <= self.b.len());
-        match end {
-            Some(e) => {
-                self.pos = e;
-                Ok(())
-            }
-            None => Err(self.err(format!(
-                "element of {len} bytes runs past the end of the file ({} bytes)",
-                self.b.len()
-            ))),
-        }
-    }
-
-    /// Skips a sequence of undefined length (items until the sequence delimiter).
-    fn skip_undefined_sequence(&mut self, depth: usize) -> Result<(), DicomError> {
-        if depth > 64 {
-            return Err(self.err("sequences nested more than 64 deep"));
-        }
-        loop {
-            let (tag, len) = self.header()?;
-            match tag {
-                0xFFFE_E0DD => return Ok(()),
-                0xFFFE_E000 if len == u32::MAX => loop {
-                    let (t, l) = self.header()?;
-                    if t == 0xFFFE_E00D {
-                        break;
-                    }
-                    if l == u32::MAX {
-                        self.skip_undefined_sequence(depth + 1)?;
-                    } else {
-                        self.skip(l)?;
-                    }
-                },
-                0xFFFE_E000 => self.skip(len)?,
-                other => {
-                    return Err(self.err(format!(
-                        "unexpected tag ({:04X},{:04X}) in a sequence",
-                        other >> 16,
-                        other & 0xFFFF
-                    )))
-                }
-            }
-        }
+fn summary(uid: &str, v: &[Box<SliceHeader>]) -> SeriesSummary {
+    let f = &v[0].fields;
+    SeriesSummary {
+        series_instance_uid: uid.to_string(),
+        series_number: f.series_number.as_deref().and_then(|s| s.trim().parse().ok()),
+        description: f.series_description.clone().unwrap_or_default(),
+        modality: f.modality.clone().unwrap_or_default(),
+        n_files: v.len(),
+        size: [f.cols.unwrap_or(0) as usize, f.rows.unwrap_or(0) as usize],
     }
 }
 
-fn text(v: &[u8]) -> String {
-    String::from_utf8_lossy(v).trim_matches(|c: char| c == ' ' || c == '\0').to_string()
-}
-
-fn decimals(v: &[u8], path: &Path, name: &str) -> Result<Vec<f64>, DicomError> {
-    text(v)
+fn decimals(path: &Path, v: Option<&str>, name: &str, n: usize) -> Result<Vec<f64>, DicomError> {
+    let v = v.ok_or_else(|| DicomError::missing(path, name))?;
+    let d: Vec<f64> = v
         .split('\\')
-        .map(|s| {
-            s.trim()
-                .parse::<f64>()
-                .map_err(|_| DicomError::format(path, format!("{name}: bad decimal {s:?}")))
-        })
-        .collect()
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| DicomError::format(path, format!("{name}: {v:?} is not {n} decimal numbers")))?;
+    if d.len() != n || d.iter().any(|x| !x.is_finite()) {
+        return Err(DicomError::format(path, format!("{name}: {v:?} is not {n} finite decimal numbers")));
+    }
+    Ok(d)
 }
 
-/// Parses one file; `Ok(Err(reason))` when it is not a DICOM image.
-fn parse_slice(path: &Path, b: &[u8]) -> Result<Result<Slice, String>, DicomError> {
-    let (pos, ts) = if b.len() >= 132 && &b[128..132] == b"DICM" {
-        let mut p = Parser { b, pos: 132, explicit: true, path };
-        let mut ts = None;
-        while p.pos + 8 <= b.len() && p.u16(p.pos)? == 0x0002 {
-            let (tag, len) = p.header()?;
-            let start = p.pos;
-            p.skip(len)?;
-            if tag == 0x0002_0010 {
-                ts = Some(text(&b[start..p.pos]));
-            }
-        }
-        let Some(ts) = ts else {
-            return Err(DicomError::format(path, "file meta information has no TransferSyntaxUID"));
-        };
-        (p.pos, ts)
-    } else {
-        // No preamble: a bare dataset (old ACR-NEMA style), implicit VR little endian when plausible.
-        let plausible = b.len() >= 8 && matches!(u16::from_le_bytes([b[0], b[1]]), 0x0002 | 0x0008);
-        if !plausible {
-            return Ok(Err("not DICOM (no \"DICM\" prefix)".into()));
-        }
-        let explicit = b[4].is_ascii_uppercase() && b[5].is_ascii_uppercase();
-        (0, if explicit { EXPLICIT_VR_LE.to_string() } else { IMPLICIT_VR_LE.to_string() })
-    };
-    let explicit = match ts.as_str() {
-        IMPLICIT_VR_LE => false,
-        EXPLICIT_VR_LE => true,
-        other => {
-            return Err(DicomError::unsupported(
-                path,
-                format!("transfer syntax {other} (only uncompressed little endian, 1.2.840.10008.1.2 and .1.2.1, are read here)"),
-            ))
-        }
-    };
-    let mut p = Parser { b, pos, explicit, path };
-    let mut fields: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
-    let mut pixel = None;
-    while p.pos + 8 <= b.len() {
-        let (tag, len) = p.header()?;
-        if len == u32::MAX {
-            if tag == TAG_PIXEL_DATA {
-                return Err(DicomError::unsupported(path, "encapsulated (compressed) pixel data"));
-            }
-            p.skip_undefined_sequence(0)?;
-            continue;
-        }
-        let start = p.pos;
-        p.skip(len)?;
-        if tag == TAG_PIXEL_DATA {
-            pixel = Some((start, len as usize));
-            break;
-        }
-        fields.insert(tag, (start, len as usize));
-    }
-    let Some((px_start, px_len)) = pixel else { return Ok(Err("no pixel data".into())) };
-    let get = |tag: u32| fields.get(&tag).map(|&(s, l)| &b[s..s + l]);
-    let us = |tag: u32, name: &str| -> Result<u16, DicomError> {
-        match get(tag) {
-            Some(v) if v.len() >= 2 => Ok(u16::from_le_bytes([v[0], v[1]])),
-            _ => Err(DicomError::format(path, format!("missing {name}"))),
-        }
-    };
-    let ds_field = |tag: u32, name: &str, n: usize| -> Result<Vec<f64>, DicomError> {
-        let v = get(tag).ok_or_else(|| DicomError::format(path, format!("missing {name}")))?;
-        let d = decimals(v, path, name)?;
-        if d.len() != n || d.iter().any(|x| !x.is_finite()) {
-            return Err(DicomError::format(
-                path,
-                format!("{name} has {} values, needs {n} finite ones", d.len()),
-            ));
-        }
-        Ok(d)
-    };
-    if let Some(v) = get(0x0028_0008) {
-        let frames = text(v);
-        if frames.parse::<u32>() != Ok(1) {
-            return Err(DicomError::unsupported(
-                path,
-                format!("multi-frame image (NumberOfFrames {frames})"),
-            ));
-        }
-    }
-    let spp = get(0x0028_0002)
-        .map(|v| if v.len() >= 2 { u16::from_le_bytes([v[0], v[1]]) } else { 1 })
-        .unwrap_or(1);
-    if spp != 1 {
-        return Err(DicomError::unsupported(path, format!("SamplesPerPixel {spp} (only grey-scale CT)")));
-    }
-    if let Some(v) = get(0x0028_0004) {
-        let pi = text(v);
-        if pi != "MONOCHROME2" {
-            return Err(DicomError::unsupported(
-                path,
-                format!("PhotometricInterpretation {pi} (only MONOCHROME2)"),
-            ));
-        }
-    }
-    let rows = us(0x0028_0010, "Rows")? as usize;
-    let cols = us(0x0028_0011, "Columns")? as usize;
-    let bits_allocated = us(0x0028_0100, "BitsAllocated")?;
-    let bits_stored = get(0x0028_0101).map_or(Ok(bits_allocated), |_| us(0x0028_0101, "BitsStored"))?;
-    let signed = us(0x0028_0103, "PixelRepresentation")? == 1;
-    if bits_allocated != 16 || bits_stored == 0 || bits_stored > 16 {
-        return Err(DicomError::unsupported(
-            path,
-            format!("BitsAllocated {bits_allocated}, BitsStored {bits_stored} (only 16-bit pixels)"),
-        ));
-    }
-    let need = rows * cols * 2;
-    if rows == 0 || cols == 0 || px_len < need {
-        return Err(DicomError::format(
-            path,
-            format!("PixelData has {px_len} bytes, {rows}×{cols} 16-bit pixels need {need}"),
-        ));
-    }
-    let slope = if get(0x0028_1053).is_some() { ds_field(0x0028_1053, "RescaleSlope", 1)?[0] } else { 1.0 };
-    let intercept =
-        if get(0x0028_1052).is_some() { ds_field(0x0028_1052, "RescaleIntercept", 1)?[0] } else { 0.0 };
-    let ipp = ds_field(0x0020_0032, "ImagePositionPatient", 3)?;
-    let iop = ds_field(0x0020_0037, "ImageOrientationPatient", 6)?;
-    let ps = ds_field(0x0028_0030, "PixelSpacing", 2)?;
-    if ps.iter().any(|&s| s <= 0.0) {
-        return Err(DicomError::format(path, format!("PixelSpacing {ps:?} must be positive")));
-    }
-    let thickness = get(0x0018_0050).and_then(|v| text(v).parse::<f64>().ok());
-    Ok(Ok(Slice {
+/// A rescale value: `Ok(None)` when missing or empty.
+fn rescale_value(path: &Path, v: Option<&str>, tag: &str, slope: bool) -> Result<Option<f64>, DicomError> {
+    let Some(v) = v.filter(|s| !s.trim().is_empty()) else { return Ok(None) };
+    let bad = |why: &str| DicomError::BadRescale {
         path: path.to_path_buf(),
-        series: get(0x0020_000E).map(text).unwrap_or_default(),
-        ts: if b.len() >= 132 && &b[128..132] == b"DICM" { ts } else { "none (no meta header)".into() },
-        rows,
-        cols,
-        bits_stored,
-        signed,
-        slope,
-        intercept,
-        ipp: Vector3::new(ipp[0], ipp[1], ipp[2]),
-        iop: [iop[0], iop[1], iop[2], iop[3], iop[4], iop[5]],
-        pixel_spacing: [ps[0], ps[1]],
-        thickness,
-        pixels: b[px_start..px_start + need].to_vec(),
-    }))
+        tag: tag.to_string(),
+        value: v.to_string(),
+        why: why.to_string(),
+    };
+    // A multi-valued DS is malformed here (VM 1).
+    let x: f64 = v.trim().parse().map_err(|_| bad("not a decimal number"))?;
+    if !x.is_finite() {
+        return Err(bad("not finite"));
+    }
+    if slope && x == 0.0 {
+        return Err(bad("a slope of 0 maps every voxel to the intercept"));
+    }
+    Ok(Some(x))
 }
 
-/// Reads the CT series in folder `dir` (not recursive) into a volume of HU in patient LPS, with what
-/// was found. Errors name the file or folder: unreadable files, compressed or big-endian transfer
-/// syntaxes, several series without a choice, slices whose size, orientation or pixel spacing differ,
-/// duplicate positions, uneven spacing (a missing slice) or slices not stacked along their normal.
+/// Checks one slice's pixel attributes and rescale.
+fn check_slice(h: Box<SliceHeader>) -> Result<Slice, DicomError> {
+    let path = h.path.clone();
+    let p = path.as_path();
+    let f = &h.fields;
+    if h.pixels == PixelLoc::None {
+        return Err(DicomError::NoPixelData { path });
+    }
+    if let Some(fr) = &f.number_of_frames {
+        if fr.trim().parse::<u32>() != Ok(1) {
+            return Err(DicomError::unsupported(
+                p,
+                format!("multi-frame image (NumberOfFrames {fr}); only one frame per file"),
+            ));
+        }
+    }
+    let spp = f.samples_per_pixel.unwrap_or(1);
+    if spp != 1 {
+        return Err(DicomError::unsupported(p, format!("SamplesPerPixel {spp} (only grey-scale images)")));
+    }
+    if let Some(pi) = &f.photometric {
+        // MONOCHROME1 inverts only the display; the modality LUT (HU) is the same.
+        if pi != "MONOCHROME2" && pi != "MONOCHROME1" {
+            return Err(DicomError::unsupported(
+                p,
+                format!("PhotometricInterpretation {pi} (only MONOCHROME1/2)"),
+            ));
+        }
+    }
+    let bits_allocated =
+        f.bits_allocated.ok_or_else(|| DicomError::missing(p, "BitsAllocated (0028,0100)"))?;
+    let bits_stored = f.bits_stored.unwrap_or(bits_allocated);
+    let high_bit = f.high_bit.unwrap_or(bits_stored.saturating_sub(1));
+    if !(bits_allocated == 8 || bits_allocated == 16)
+        || bits_stored == 0
+        || bits_stored > bits_allocated
+        || high_bit + 1 < bits_stored
+        || high_bit >= bits_allocated
+    {
+        return Err(DicomError::unsupported(
+            p,
+            format!("BitsAllocated {bits_allocated}, BitsStored {bits_stored}, HighBit {high_bit} (8 or 16 bits allocated, stored bits within them)"),
+        ));
+    }
+    let signed = match f.pixel_representation {
+        Some(0) => false,
+        Some(1) => true,
+        Some(x) => return Err(DicomError::format(p, format!("PixelRepresentation {x} (must be 0 or 1)"))),
+        None => return Err(DicomError::missing(p, "PixelRepresentation (0028,0103)")),
+    };
+    let slope = rescale_value(p, f.rescale_slope.as_deref(), "RescaleSlope (0028,1053)", true)?;
+    let intercept = rescale_value(p, f.rescale_intercept.as_deref(), "RescaleIntercept (0028,1052)", false)?;
+    let modality = f.modality.as_deref().unwrap_or("");
+    if (slope.is_none() || intercept.is_none()) && !(modality.is_empty() || modality == "CT") {
+        let tag = if slope.is_none() { "RescaleSlope (0028,1053)" } else { "RescaleIntercept (0028,1052)" };
+        return Err(DicomError::missing(
+            p,
+            &format!("{tag} (modality {modality}: stored values are not HU without it)"),
+        ));
+    }
+    let ipp = decimals(p, f.ipp.as_deref(), "ImagePositionPatient (0020,0032)", 3)?;
+    Ok(Slice {
+        ipp: Vector3::new(ipp[0], ipp[1], ipp[2]),
+        layout: PixelLayout {
+            bits_allocated,
+            bits_stored,
+            high_bit,
+            signed,
+            slope: slope.unwrap_or(1.0),
+            intercept: intercept.unwrap_or(0.0),
+        },
+        rescale_defaulted: slope.is_none() || intercept.is_none(),
+        h,
+    })
+}
+
+/// Reads one CT series from the folder `dir` (not recursive) into a volume of HU in patient LPS, with a
+/// report of what was found and done. See the module documentation for the rules; every error names
+/// the file (or the folder) and what is wrong.
 pub fn read_dicom_series(
     dir: &Path,
     opts: &DicomReadOptions,
 ) -> Result<(Volume<i16>, DicomSeriesInfo), DicomError> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| DicomError::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file())
-        .collect();
-    files.sort();
+    let files = list_files(dir)?;
+    // Header pass: results in file order, so the first error reported does not depend on threads.
+    let parsed: Vec<Result<Parsed, DicomError>> = files.par_iter().map(|f| header_of(f)).collect();
     let mut skipped = Vec::new();
-    let mut slices = Vec::new();
-    for f in &files {
-        let bytes = std::fs::read(f).map_err(|e| DicomError::io(f, e))?;
-        match parse_slice(f, &bytes)? {
-            Ok(s) => slices.push(s),
-            Err(why) => skipped.push(format!("{}: {why}", f.display())),
+    let (mut n_not_dicom, mut n_not_image) = (0, 0);
+    let mut by_series: BTreeMap<String, Vec<Box<SliceHeader>>> = BTreeMap::new();
+    for (f, p) in files.iter().zip(parsed) {
+        match p? {
+            Parsed::Image(h) => {
+                by_series.entry(h.fields.series_uid.clone().unwrap_or_default()).or_default().push(h)
+            }
+            Parsed::NotImage(why) => {
+                n_not_image += 1;
+                skipped.push(format!("{}: {why}", f.display()));
+            }
+            Parsed::NotDicom => {
+                n_not_dicom += 1;
+                skipped.push(format!("{}: not DICOM (no \"DICM\" prefix)", f.display()));
+            }
         }
     }
-    let mut by_series: BTreeMap<String, Vec<Slice>> = BTreeMap::new();
-    for s in slices {
-        by_series.entry(s.series.clone()).or_default().push(s);
+    let summaries: Vec<SeriesSummary> = by_series.iter().map(|(u, v)| summary(u, v)).collect();
+    if by_series.is_empty() {
+        return Err(DicomError::format(
+            dir,
+            format!(
+                "no DICOM image in the folder ({} files: {n_not_dicom} not DICOM, {n_not_image} not images)",
+                files.len()
+            ),
+        ));
     }
-    let slices = match (&opts.series_uid, by_series.len()) {
-        (_, 0) => {
-            return Err(DicomError::format(
-                dir,
-                format!("no DICOM image in the folder ({} files)", files.len()),
-            ))
+    let no_such = |wanted: String, why: &str| DicomError::NoSuchSeries {
+        path: dir.to_path_buf(),
+        wanted,
+        why: why.to_string(),
+        series: summaries.clone(),
+    };
+    let uid = match &opts.series {
+        SeriesSelect::Only if by_series.len() == 1 => by_series.keys().next().cloned().unwrap_or_default(),
+        SeriesSelect::Only => {
+            return Err(DicomError::SeveralSeries { path: dir.to_path_buf(), series: summaries })
         }
-        (Some(uid), _) => by_series.remove(uid).ok_or_else(|| {
-            let list: Vec<String> =
-                by_series.iter().map(|(u, v)| format!("{u} ({} files)", v.len())).collect();
-            DicomError::format(dir, format!("no series {uid}; the folder holds: {}", list.join("; ")))
-        })?,
-        (None, 1) => by_series.into_values().next().unwrap_or_default(),
-        (None, _) => {
-            return Err(DicomError::SeveralSeries {
-                path: dir.to_path_buf(),
-                series: by_series.iter().map(|(u, v)| format!("{u} ({} files)", v.len())).collect(),
-            })
+        SeriesSelect::Uid(u) if by_series.contains_key(u) => u.clone(),
+        SeriesSelect::Uid(u) => {
+            let m: Vec<&String> = by_series.keys().filter(|k| k.starts_with(u.as_str())).collect();
+            match m.len() {
+                1 => m[0].clone(),
+                0 => return Err(no_such(u.clone(), "no series UID starts with it")),
+                _ => return Err(no_such(u.clone(), "several series UIDs start with it")),
+            }
+        }
+        SeriesSelect::Number(n) => {
+            let m: Vec<&SeriesSummary> = summaries.iter().filter(|s| s.series_number == Some(*n)).collect();
+            match m.len() {
+                1 => m[0].series_instance_uid.clone(),
+                0 => return Err(no_such(format!("series number {n}"), "no series has this number")),
+                _ => return Err(no_such(format!("series number {n}"), "several series have this number")),
+            }
         }
     };
-    stack(dir, slices, skipped)
+    let headers = by_series.remove(&uid).unwrap_or_default();
+    let slices: Vec<Slice> = headers.into_iter().map(check_slice).collect::<Result<_, _>>()?;
+    stack(dir, slices, uid, summaries, skipped, (n_not_dicom, n_not_image), opts)
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join("\\")
 }
 
 fn stack(
     dir: &Path,
-    mut slices: Vec<Slice>,
+    slices: Vec<Slice>,
+    uid: String,
+    summaries: Vec<SeriesSummary>,
     skipped: Vec<String>,
+    (n_not_dicom, n_not_image): (usize, usize),
+    opts: &DicomReadOptions,
 ) -> Result<(Volume<i16>, DicomSeriesInfo), DicomError> {
     let first = &slices[0];
-    let (rows, cols, iop, ps) = (first.rows, first.cols, first.iop, first.pixel_spacing);
+    let fp = first.h.path.as_path();
+    let rows = first.h.fields.rows.ok_or_else(|| DicomError::missing(fp, "Rows (0028,0010)"))? as usize;
+    let cols = first.h.fields.cols.ok_or_else(|| DicomError::missing(fp, "Columns (0028,0011)"))? as usize;
+    if rows == 0 || cols == 0 {
+        return Err(DicomError::format(fp, format!("image of {cols}×{rows} pixels")));
+    }
+    let iop = decimals(fp, first.h.fields.iop.as_deref(), "ImageOrientationPatient (0020,0037)", 6)?;
+    let ps = decimals(fp, first.h.fields.pixel_spacing.as_deref(), "PixelSpacing (0028,0030)", 2)?;
+    if ps.iter().any(|&s| s <= 0.0) {
+        return Err(DicomError::format(fp, format!("PixelSpacing {} must be positive", fmt_vec(&ps))));
+    }
+    let inconsistent =
+        |s: &Slice, field: &str, value: String, expected: String| DicomError::InconsistentSlice {
+            path: s.h.path.clone(),
+            field: field.to_string(),
+            value,
+            expected,
+            reference: first.h.path.clone(),
+        };
     for s in &slices[1..] {
-        if (s.rows, s.cols) != (rows, cols) {
-            return Err(DicomError::geometry(
-                &s.path,
-                format!("{}×{} pixels, the first slice has {}×{}", s.cols, s.rows, cols, rows),
-            ));
+        let p = s.h.path.as_path();
+        let (r, c) = (s.h.fields.rows.unwrap_or(0) as usize, s.h.fields.cols.unwrap_or(0) as usize);
+        if (r, c) != (rows, cols) {
+            return Err(inconsistent(s, "Columns×Rows", format!("{c}×{r}"), format!("{cols}×{rows}")));
         }
-        if s.iop.iter().zip(&iop).any(|(a, b)| (a - b).abs() > tol::DIRECTION_COSINE_EPS) {
-            return Err(DicomError::geometry(
-                &s.path,
-                format!("ImageOrientationPatient {:?} differs from the first slice's {iop:?}", s.iop),
-            ));
+        let o = decimals(p, s.h.fields.iop.as_deref(), "ImageOrientationPatient (0020,0037)", 6)?;
+        if o.iter().zip(&iop).any(|(a, b)| (a - b).abs() > tol::DIRECTION_COSINE_EPS) {
+            return Err(inconsistent(s, "ImageOrientationPatient", fmt_vec(&o), fmt_vec(&iop)));
         }
-        if s.pixel_spacing.iter().zip(&ps).any(|(a, b)| (a - b).abs() > tol::SLICE_SPACING_REL_TOL * b) {
-            return Err(DicomError::geometry(
-                &s.path,
-                format!("PixelSpacing {:?} differs from the first slice's {ps:?}", s.pixel_spacing),
-            ));
+        let q = decimals(p, s.h.fields.pixel_spacing.as_deref(), "PixelSpacing (0028,0030)", 2)?;
+        if q.iter().zip(&ps).any(|(a, b)| (a - b).abs() > tol::SLICE_SPACING_REL_TOL * b) {
+            return Err(inconsistent(s, "PixelSpacing", fmt_vec(&q), fmt_vec(&ps)));
         }
     }
     let row0 = Vector3::new(iop[0], iop[1], iop[2]);
@@ -410,85 +426,97 @@ fn stack(
         || row0.dot(&col0).abs() > tol::DIRECTION_COSINE_EPS
     {
         return Err(DicomError::geometry(
-            &first.path,
-            format!("ImageOrientationPatient {iop:?} is not two perpendicular unit vectors"),
+            fp,
+            format!("ImageOrientationPatient {} is not two perpendicular unit vectors", fmt_vec(&iop)),
         ));
     }
     let row = row0.normalize();
     let col = (col0 - row * row.dot(&col0)).normalize();
     let normal = row.cross(&col);
-    slices
-        .sort_by(|a, b| a.ipp.dot(&normal).total_cmp(&b.ipp.dot(&normal)).then_with(|| a.path.cmp(&b.path)));
-    let d: Vec<f64> = slices.iter().map(|s| s.ipp.dot(&normal)).collect();
-    let n = slices.len();
-    let spacing_k = if n > 1 {
-        (d[n - 1] - d[0]) / (n - 1) as f64
-    } else {
-        slices[0].thickness.filter(|t| *t > 0.0).unwrap_or(1.0)
-    };
-    for w in 0..n.saturating_sub(1) {
-        let gap = d[w + 1] - d[w];
-        if gap <= 0.0 || (gap - spacing_k).abs() > tol::SLICE_SPACING_REL_TOL * spacing_k {
-            return Err(DicomError::geometry(
-                dir,
-                format!(
-                    "uneven slice positions: {} and {} are {gap:.4} mm apart, the mean spacing is {spacing_k:.4} mm (missing or duplicate slice?)",
-                    slices[w].path.display(),
-                    slices[w + 1].path.display()
-                ),
-            ));
-        }
-    }
-    for s in &slices[1..] {
-        let off = s.ipp - slices[0].ipp;
-        let lateral = (off - normal * off.dot(&normal)).norm();
-        if lateral > tol::SLICE_SPACING_REL_TOL * spacing_k.max(ps[0]) {
-            return Err(DicomError::unsupported(
-                &s.path,
-                format!("slices shifted {lateral:.3} mm sideways from the slice normal (gantry tilt); resample first"),
-            ));
-        }
-    }
+    let thickness = first.h.fields.slice_thickness.as_deref().and_then(|t| t.trim().parse::<f64>().ok());
+    let gantry = first.h.fields.gantry_tilt.as_deref().and_then(|t| t.trim().parse::<f64>().ok());
+    let placed: Vec<Placed> = slices.iter().map(|s| Placed { path: &s.h.path, ipp: s.ipp }).collect();
+    let plan = dicom_geometry::plan(
+        dir,
+        &placed,
+        row,
+        col,
+        ps[0].min(ps[1]),
+        thickness,
+        gantry,
+        opts.spacing,
+        opts.tilt,
+    )?;
+    drop(placed);
+
+    // Pixel pass.
     let plane = rows * cols;
+    let n = slices.len();
     let mut data = vec![0i16; plane * n];
-    let mut n_clamped = 0usize;
-    for (k, s) in slices.iter().enumerate() {
-        let mask: u32 = if s.bits_stored >= 16 { 0xFFFF } else { (1u32 << s.bits_stored) - 1 };
-        let sign_bit = 1u32 << (s.bits_stored - 1);
-        let identity = s.slope == 1.0 && s.intercept.fract() == 0.0;
-        for (o, c) in data[k * plane..(k + 1) * plane].iter_mut().zip(s.pixels.chunks_exact(2)) {
-            let raw = u16::from_le_bytes([c[0], c[1]]) as u32 & mask;
-            let stored =
-                if s.signed && raw & sign_bit != 0 { raw as i64 - (mask as i64 + 1) } else { raw as i64 };
-            let hu = if identity {
-                (stored + s.intercept as i64) as f64
-            } else {
-                (stored as f64 * s.slope + s.intercept).round()
-            };
-            *o = if hu < i16::MIN as f64 || hu > i16::MAX as f64 {
-                n_clamped += 1;
-                hu.clamp(i16::MIN as f64, i16::MAX as f64) as i16
-            } else {
-                hu as i16
-            };
-        }
+    let mut hashes = vec![[0u8; 32]; n];
+    let hash = opts.hash == InputHash::Sha256;
+    let results: Vec<Result<usize, DicomError>> = data
+        .par_chunks_mut(plane)
+        .zip(hashes.par_iter_mut())
+        .zip(plan.order.par_iter())
+        .map_init(Vec::new, |buf, ((out, hsh), &i)| {
+            let s = &slices[i];
+            load_slice(&s.h, &s.layout, rows, cols, out, buf, hash.then_some(hsh))
+        })
+        .collect();
+    let mut n_clamped = 0;
+    for r in results {
+        n_clamped += r?;
     }
+    let data = if plan.resample {
+        dicom_geometry::resample(&data, cols, rows, [ps[1], ps[0]], &plan, opts.pad_hu)
+    } else {
+        data
+    };
+    let nk = plan.sources.len();
     let direction = Matrix3::from_columns(&[row, col, normal]);
-    let origin = Point3::from(slices[0].ipp);
-    let vol = Volume::from_data([cols, rows, n], [ps[1], ps[0], spacing_k], origin, direction, data)
+    let origin = Point3::from(slices[plan.order[0]].ipp);
+    let vol = Volume::from_data([cols, rows, nk], [ps[1], ps[0], plan.step_mm], origin, direction, data)
         .map_err(|e| DicomError::geometry(dir, e.to_string()))?;
-    let mut ts: Vec<String> = slices.iter().map(|s| s.ts.clone()).collect();
+
+    let sorted: Vec<&Slice> = plan.order.iter().map(|&i| &slices[i]).collect();
+    let mut ts: Vec<String> = sorted
+        .iter()
+        .map(|s| if s.h.has_meta { s.h.ts_uid.clone() } else { "none (no meta header)".into() })
+        .collect();
     ts.sort();
     ts.dedup();
+    let l0 = sorted[0].layout;
+    let f0 = &sorted[0].h.fields;
     let info = DicomSeriesInfo {
-        series_instance_uid: slices[0].series.clone(),
+        series_number: f0.series_number.as_deref().and_then(|s| s.trim().parse().ok()),
+        series_description: f0.series_description.clone().unwrap_or_default(),
+        modality: f0.modality.clone().unwrap_or_default(),
+        series_instance_uid: uid,
         n_slices: n,
+        dims: vol.dims(),
+        series_in_folder: summaries,
         skipped,
+        n_not_dicom,
+        n_not_image,
         transfer_syntaxes: ts,
-        slice_spacing_mm: spacing_k,
-        slice_thickness_mm: slices[0].thickness,
-        rescale: [slices[0].slope, slices[0].intercept],
+        slice_spacing_mm: plan.step_mm,
+        slice_thickness_mm: thickness,
+        spacing: plan.spacing,
+        tilt: plan.tilt,
+        rescale: [l0.slope, l0.intercept],
+        rescale_varies: sorted
+            .iter()
+            .any(|s| s.layout.slope != l0.slope || s.layout.intercept != l0.intercept),
+        n_rescale_defaulted: sorted.iter().filter(|s| s.rescale_defaulted).count(),
         n_clamped,
+        files: sorted.iter().map(|s| s.h.path.clone()).collect(),
+        file_sha256: if hash { hashes.iter().map(|h| hex(h)).collect() } else { Vec::new() },
     };
     Ok((vol, info))
+}
+
+/// Lower-case hex of a digest.
+pub(crate) fn hex(d: &[u8]) -> String {
+    d.iter().map(|b| format!("{b:02x}")).collect()
 }

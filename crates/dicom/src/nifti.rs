@@ -199,8 +199,26 @@ fn quatern_to_mat(b: f64, c: f64, d: f64) -> Matrix3 {
     )
 }
 
-/// The 352 bytes (header and empty extension flag) of a little-endian int16 NIfTI-1 file.
-fn header_bytes(vol: &Volume<i16>, opts: &NiftiWriteOptions, path: &Path) -> Result<Vec<u8>, DicomError> {
+/// What [`header_bytes`] writes besides the geometry.
+struct Payload {
+    datatype: i16,
+    bitpix: i16,
+    /// NIFTI_INTENT_* code (0 none, 1002 label).
+    intent: i16,
+    /// `cal_min`, `cal_max` (display range; 0, 0 for none).
+    cal: [f64; 2],
+}
+
+/// NIFTI_INTENT_LABEL (`nifti1.h`): voxel values are indices into a set of labels.
+const INTENT_LABEL: i16 = 1002;
+
+/// The 352 bytes (header and empty extension flag) of a little-endian NIfTI-1 file.
+fn header_bytes<T: Copy>(
+    vol: &Volume<T>,
+    opts: &NiftiWriteOptions,
+    path: &Path,
+    payload: &Payload,
+) -> Result<Vec<u8>, DicomError> {
     let dims = vol.dims();
     if dims.iter().any(|&d| d > i16::MAX as usize) {
         return Err(DicomError::Unwritable {
@@ -219,8 +237,9 @@ fn header_bytes(vol: &Volume<i16>, opts: &NiftiWriteOptions, path: &Path) -> Res
     for (n, d) in dim.iter().enumerate() {
         put_i16(&mut h, 40 + 2 * n, *d);
     }
-    put_i16(&mut h, 70, datatype::INT16);
-    put_i16(&mut h, 72, 16);
+    put_i16(&mut h, 68, payload.intent);
+    put_i16(&mut h, 70, payload.datatype);
+    put_i16(&mut h, 72, payload.bitpix);
     let (m, t) = ras_affine(vol);
     let s = vol.spacing();
     let rot = flip_xy() * vol.direction();
@@ -233,6 +252,8 @@ fn header_bytes(vol: &Volume<i16>, opts: &NiftiWriteOptions, path: &Path) -> Res
     put_f32(&mut h, 112, 1.0); // scl_slope: stored values are HU
     put_f32(&mut h, 116, 0.0);
     h[123] = 2 | 8; // mm, s
+    put_f32(&mut h, 124, payload.cal[1]);
+    put_f32(&mut h, 128, payload.cal[0]);
     let descrip = opts.description.as_bytes();
     let n = descrip.len().min(79);
     h[148..148 + n].copy_from_slice(&descrip[..n]);
@@ -260,23 +281,55 @@ fn header_bytes(vol: &Volume<i16>, opts: &NiftiWriteOptions, path: &Path) -> Res
 /// timestamp, so equal volumes give identical files). NIfTI stores the affine in `f32`, so positions
 /// survive to about 1e-7 relative.
 pub fn write_nifti(path: &Path, vol: &Volume<i16>, opts: &NiftiWriteOptions) -> Result<(), DicomError> {
-    let header = header_bytes(vol, opts, path)?;
-    let gz = path.to_string_lossy().to_ascii_lowercase().ends_with(".gz");
+    let payload = Payload { datatype: datatype::INT16, bitpix: 16, intent: 0, cal: [0.0, 0.0] };
+    let header = header_bytes(vol, opts, path, &payload)?;
     let mut body = Vec::with_capacity(vol.len() * 2);
     for v in vol.data() {
         body.extend_from_slice(&v.to_le_bytes());
     }
+    write_file(path, &header, &body, opts)
+}
+
+/// Writes a label volume (0 background, 1, 2, ... the labels; a segmentation of a CT read by this crate)
+/// as a little-endian uint8 NIfTI-1 file with the same geometry code as [`write_nifti`] (sform and
+/// qform from the LPS geometry, so it overlays its CT exactly), `intent_code` NIFTI_INTENT_LABEL and
+/// `cal_min`/`cal_max` 0…largest label. 3D Slicer loads it as a label map (tick "LabelMap" in Add Data,
+/// or name the file `*-label.nii.gz`) and converts it to a segmentation. Atomic like [`write_nifti`].
+pub fn write_nifti_labels(
+    path: &Path,
+    labels: &Volume<u8>,
+    opts: &NiftiWriteOptions,
+) -> Result<(), DicomError> {
+    let max = labels.data().iter().copied().max().unwrap_or(0) as f64;
+    let payload = Payload { datatype: datatype::UINT8, bitpix: 8, intent: INTENT_LABEL, cal: [0.0, max] };
+    let header = header_bytes(labels, opts, path, &payload)?;
+    write_file(path, &header, labels.data(), opts)
+}
+
+/// Reads a label volume written by [`write_nifti_labels`] (or any NIfTI-1 whose values are integers
+/// 0…255): the voxels as `u8`, the geometry in LPS. Values outside 0…255 are an error naming the file.
+pub fn read_nifti_labels(path: &Path) -> Result<(Volume<u8>, NiftiInfo), DicomError> {
+    let (v, info) = read_nifti(path)?;
+    if info.n_clamped > 0 || v.data().iter().any(|&x| !(0..=255).contains(&x)) {
+        return Err(DicomError::format(path, "not a label map: values outside 0…255"));
+    }
+    Ok((v.map(|x| x as u8), info))
+}
+
+/// Writes header and voxel bytes atomically, gzip-compressed for `.gz` names.
+fn write_file(path: &Path, header: &[u8], body: &[u8], opts: &NiftiWriteOptions) -> Result<(), DicomError> {
+    let gz = path.to_string_lossy().to_ascii_lowercase().ends_with(".gz");
     let level = opts.gzip_level.min(9);
     jawcad_core::write_atomic(path, |w: &mut dyn Write| -> std::io::Result<()> {
         if gz {
             let mut e = flate2::GzBuilder::new().mtime(0).write(w, flate2::Compression::new(level));
-            e.write_all(&header)?;
-            e.write_all(&body)?;
+            e.write_all(header)?;
+            e.write_all(body)?;
             e.finish()?;
             Ok(())
         } else {
-            w.write_all(&header)?;
-            w.write_all(&body)
+            w.write_all(header)?;
+            w.write_all(body)
         }
     })
     .map_err(|e| match e {

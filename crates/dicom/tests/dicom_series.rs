@@ -2,7 +2,7 @@
 //! and nibabel (run from `<repo>/.venv` when it exists) and with a real scanner series and its NIfTI copy.
 
 use jawcad_core::{Matrix3, Point3, Vector3};
-use jawcad_dicom::dicom_read::{read_dicom_series, DicomReadOptions};
+use jawcad_dicom::dicom_read::{read_dicom_series, DicomReadOptions, SeriesSelect};
 use jawcad_dicom::dicom_write::{write_dicom_series, DicomWriteOptions, PixelEncoding};
 use jawcad_dicom::nifti::{read_nifti, write_nifti, NiftiWriteOptions};
 use jawcad_dicom::DicomError;
@@ -98,20 +98,22 @@ fn dicom_output_is_deterministic_and_never_overwrites() {
         Err(DicomError::SeveralSeries { series, .. }) => {
             assert_eq!(series.len(), 2);
             assert!(
-                series.iter().any(|s| s.contains(&rc.series_instance_uid) && s.contains("(2 files)")),
+                series.iter().any(|s| s.series_instance_uid == rc.series_instance_uid && s.n_files == 2),
                 "{series:?}"
             );
         }
         other => panic!("expected SeveralSeries, got {other:?}"),
     }
-    let (only, _) =
-        read_dicom_series(&a, &DicomReadOptions { series_uid: Some(ra.series_instance_uid.clone()) })
-            .unwrap();
+    let (only, _) = read_dicom_series(
+        &a,
+        &DicomReadOptions { series: SeriesSelect::Uid(ra.series_instance_uid.clone()), ..Default::default() },
+    )
+    .unwrap();
     assert_eq!(only.data(), v.data());
     // A missing slice makes the spacing uneven: an error naming the gap.
     std::fs::remove_file(b.join("IM0002.dcm")).unwrap();
     let e = read_dicom_series(&b, &DicomReadOptions::default()).unwrap_err();
-    assert!(e.to_string().contains("uneven slice positions"), "{e}");
+    assert!(matches!(e, DicomError::MissingSlice { n_missing: 1, .. }), "{e}");
 }
 
 fn python() -> Option<PathBuf> {
@@ -282,14 +284,89 @@ fn dicom_reader_skips_undefined_length_sequences_and_non_dicom_files() {
     assert_eq!(back.data(), v.data());
     assert_eq!(info.skipped.len(), 1);
     assert!(info.skipped[0].contains("README.txt"), "{:?}", info.skipped);
-    // A compressed transfer syntax is refused, naming it.
-    let p = dir.join("IM0001.dcm");
-    let b = std::fs::read(&p).unwrap();
-    let ts = b"1.2.840.10008.1.2.1\0";
-    let at = b.windows(ts.len()).position(|w| w == ts).unwrap();
-    let mut c = b.clone();
-    c[at..at + 20].copy_from_slice(b"1.2.840.10008.1.2.5\0"); // RLE lossless
-    std::fs::write(&p, c).unwrap();
-    let e = read_dicom_series(&dir, &DicomReadOptions::default()).unwrap_err();
-    assert!(e.to_string().contains("IM0001.dcm") && e.to_string().contains("1.2.840.10008.1.2.5"), "{e}");
+    assert_eq!((info.n_not_dicom, info.n_not_image), (1, 0));
+}
+
+#[test]
+fn dicom_rle_series_compressed_by_pydicom_reads_back_exactly() {
+    let Some(py) = python() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let v = oblique_volume();
+    let dir = tmp.path().join("s");
+    write_dicom_series(
+        &dir,
+        &v,
+        &DicomWriteOptions { pixel: PixelEncoding::UnsignedOffset1024, ..Default::default() },
+    )
+    .unwrap();
+    // pydicom's own RLE encoder (PS3.5 Annex G, with replicate runs), numpy only.
+    let script = r#"
+import sys, glob, pydicom
+from pydicom.uid import RLELossless
+fs = sorted(glob.glob(sys.argv[1] + '/IM*.dcm'))
+for f in fs:
+    d = pydicom.dcmread(f); d.compress(RLELossless); d.save_as(f)
+print(len(fs))
+"#;
+    let got = run_py(&py, script, &[&dir]);
+    assert_eq!(got, [4.0]);
+    let (back, info) = read_dicom_series(&dir, &DicomReadOptions::default()).unwrap();
+    assert_eq!(info.transfer_syntaxes, ["1.2.840.10008.1.2.5"]);
+    let expect: Vec<i16> = v.data().iter().map(|&h| h.max(-1024)).collect();
+    assert_eq!(back.data(), &expect[..]);
+    same_geometry(&back, &v, 1e-9);
+}
+
+#[test]
+fn dicom_real_series_positions_agree_with_pydicom_through_read_scan() {
+    let Some(py) = python() else { return };
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/ct");
+    let series = data.join("phantom_head_ctheaddeformation/ct");
+    let nii = data.join("phantom_head_ctheaddeformation_derived.nii.gz");
+    if !series.is_dir() || !nii.is_file() {
+        eprintln!("skipped: {} or {} absent", series.display(), nii.display());
+        return;
+    }
+    // pydicom: slices sorted by IPP·(row × col); print n, the sorted positions along the normal, then
+    // the first slice's IPP, and the HU sum (slope·stored + intercept) of every tenth sorted slice.
+    let script = r#"
+import sys, glob, pydicom, numpy as np
+ds = [pydicom.dcmread(f) for f in sorted(glob.glob(sys.argv[1] + '/*.dcm'))]
+o = np.array(ds[0].ImageOrientationPatient, float); n = np.cross(o[:3], o[3:])
+ds.sort(key=lambda d: float(np.dot(np.array(d.ImagePositionPatient, float), n)))
+z = [float(np.dot(np.array(d.ImagePositionPatient, float), n)) for d in ds]
+hu = sum(float((d.pixel_array.astype(np.float64) * float(d.RescaleSlope) + float(d.RescaleIntercept)).sum()) for d in ds[::10])
+print(' '.join(repr(float(x)) for x in [len(ds)] + z + list(ds[0].ImagePositionPatient) + [hu]))
+"#;
+    let got = run_py(&py, script, &[&series]);
+    let n = got[0] as usize;
+    let (d, info) = jawcad_dicom::read_scan(&series, &Default::default()).unwrap();
+    let (nv, ninfo) = jawcad_dicom::read_scan(&nii, &Default::default()).unwrap();
+    assert_eq!(d.dims()[2], n);
+    assert_eq!(info.n_files, n);
+    // Every slice position of the volume (origin + k·spacing along the normal) is pydicom's.
+    let normal = d.direction().column(2).into_owned();
+    for k in 0..n {
+        let p = d.index_to_lps([0.0, 0.0, k as f64]);
+        assert!(
+            (p.coords.dot(&normal) - got[1 + k]).abs() < 1e-9,
+            "slice {k}: {} vs pydicom {}",
+            p.coords.dot(&normal),
+            got[1 + k]
+        );
+    }
+    let ipp = &got[1 + n..4 + n];
+    assert_eq!([d.origin().x, d.origin().y, d.origin().z], [ipp[0], ipp[1], ipp[2]]);
+    let plane = 512 * 512;
+    let sum: f64 =
+        (0..n).step_by(10).flat_map(|k| &d.data()[k * plane..(k + 1) * plane]).map(|&x| x as f64).sum();
+    assert_eq!(sum, got[4 + n]);
+    assert!(info.spacing.as_ref().unwrap().uniform && !info.tilt.as_ref().unwrap().detected);
+    assert_eq!((info.n_clamped, info.hu_range), (0, [-1024, 2970]));
+    // The NIfTI copy: same voxels and geometry through the same entry point.
+    assert_eq!(nv.data(), d.data());
+    same_geometry(&nv, &d, 1e-5);
+    assert_eq!(ninfo.dims, info.dims);
+    assert_eq!(info.input_sha256.len(), 64);
+    assert_eq!(info.input_files.len(), n);
 }
