@@ -17,3 +17,13 @@ mod volume;
 pub mod isosurface;
 
 pub use volume::{Volume, VolumeError};
+
+// ctseg: filters, thresholds, components, morphology and mandible separation.
+pub mod components;
+pub mod filter;
+pub mod morphology;
+mod seg_error;
+pub mod separate;
+pub mod threshold;
+pub use seg_error::SegError;
+// end ctseg
