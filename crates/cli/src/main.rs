@@ -19,6 +19,7 @@ macro_rules! out {
 }
 
 mod cmd_biomech;
+mod cmd_ct;
 mod cmd_design_check;
 mod cmd_fea;
 mod cmd_mesh;
@@ -65,6 +66,9 @@ enum Command {
     Fea(cmd_fea::FeaCommand),
     /// Draw meshes offscreen to a PNG.
     Render(cmd_render::RenderArgs),
+    /// CT → bone model (the mandible paper): `ct mandible SCAN -o mandible.stl`, and one subcommand per stage.
+    #[command(subcommand)]
+    Ct(cmd_ct::CtCommand),
     /// The main job on the built-in phantom: generate a mandible, design a 10-hole plate on it from the
     /// shipped case file, write the plate, its report and its gap map, and print the plate's check.
     Demo(cmd_phantom::DemoArgs),
@@ -106,6 +110,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Plate(c) => cmd_plate::run(c, &ctx),
         Command::Fea(c) => cmd_fea::run(c, &ctx),
         Command::Render(a) => cmd_render::run(a, &ctx),
+        Command::Ct(c) => cmd_ct::run(c, &ctx),
         Command::Demo(a) => cmd_phantom::demo(a, &ctx),
     }
 }

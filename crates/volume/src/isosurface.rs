@@ -20,9 +20,12 @@
 //! parallel with rayon and concatenated in slab order, so the output is byte-identical whatever the
 //! number of threads. Vertices are numbered layer by layer in raster order; triangles by cube.
 //!
-//! Speed: a 512×512×400 `i16` volume (a wavy spherical shell, 1.96 M triangles) took 0.73 s of CPU on
-//! one thread (release build; VTK's flying edges: about 0.23 s); the 512×512×110 phantom head CT at
-//! +450 HU (584 k triangles) 0.21 s. Rows of cubes that are entirely inside or outside are skipped.
+//! Speed: `i16` and `u8` volumes with [`Inside::Above`] take a fast path (see the section "Fast path"
+//! below: row spans, integer compares, two passes writing straight into the output) that gives the
+//! same mesh. The 512×512×400 int16 jaw CT at +450 HU (2.64 M triangles): 0.161 s median on 2 threads
+//! of this shared machine, where VTK's FlyingEdges3D took 0.343 s in the same session
+//! (`examples/bench_mc.rs`, figures and loads in `docs/ct.md`). Other sample types and procedural
+//! fields use the generic path (every sample converted to `f64`, uniform rows skipped).
 //!
 //! Frame: output positions are patient LPS millimetres through the volume's geometry
 //! (`origin + direction · diag(spacing) · (i, j, k)`). Orientation: triangles are counter-clockwise
@@ -60,7 +63,26 @@ const SLAB_LAYERS: usize = 4;
 
 /// The isosurface of a volume, in patient LPS mm. Closed and edge-manifold for any input (the volume is
 /// padded virtually with outside samples); empty when no sample is inside.
-pub fn isosurface<T: Copy + Into<f64> + Sync>(vol: &Volume<T>, opts: &IsoOptions) -> TriMesh {
+///
+/// `i16` (CT in HU) and `u8` (label masks) volumes with `Inside::Above` take a fast path (integer
+/// compares, rows trimmed to their inside span, reused scratch) that gives exactly the same mesh.
+pub fn isosurface<T: Copy + Into<f64> + Sync + 'static>(vol: &Volume<T>, opts: &IsoOptions) -> TriMesh {
+    let any = vol as &dyn std::any::Any;
+    if let Some(v) = any.downcast_ref::<Volume<i16>>() {
+        if let Some(m) = fast::extract(v, opts) {
+            return m;
+        }
+    } else if let Some(v) = any.downcast_ref::<Volume<u8>>() {
+        if let Some(m) = fast::extract(v, opts) {
+            return m;
+        }
+    }
+    isosurface_generic(vol, opts)
+}
+
+/// The isosurface of a volume by the generic path (every sample converted to `f64`): the reference
+/// the fast path of [`isosurface`] is tested against. Same output as [`isosurface`].
+pub fn isosurface_generic<T: Copy + Into<f64> + Sync>(vol: &Volume<T>, opts: &IsoOptions) -> TriMesh {
     let dims = vol.dims();
     let data = vol.data();
     let (nx, ny) = (dims[0], dims[1]);
@@ -564,6 +586,556 @@ where
         triangles.extend_from_slice(&r);
     }
     TriMesh::from_parts_trusted(positions, triangles)
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Fast path for integer volumes (CT in HU, label masks).
+//
+// The same surface as the generic path, vertex for vertex and triangle for triangle, found with less
+// work, in the spirit of flying edges (Schroeder, Maynard & Geveci 2015, "Flying edges: a
+// high-performance scalable isocontouring algorithm", LDAV): each row of samples is first trimmed to
+// the span of its inside samples (found with a vectorised max over chunks of the row, comparing the
+// integer samples against an integer threshold equivalent to the `f64` iso value), and every later
+// pass (edge crossings along x, y and z, cube cases) visits only the union of the spans of the rows
+// it touches. In a CT most rows hold no bone at +450 HU, so most of the volume is read once, in the
+// span search, and never again. Inside flags live in per-layer byte arrays that are cleared only where
+// they were written, and per-thread scratch is reused across slabs, so no work is proportional to the
+// volume except the one span search.
+
+mod fast {
+    use super::{case_table, CaseTable, Inside, IsoOptions};
+    use crate::Volume;
+    use jawcad_core::{tol, Point3, Vector3};
+    use jawcad_mesh::TriMesh;
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+
+    /// Integer sample types: the iso value becomes an integer threshold `t` with
+    /// `v > t ⇔ (v as f64) > iso`, which holds for `t = ⌊iso⌋`.
+    pub(super) trait Sample: Copy + Ord + Into<f64> + Send + Sync + 'static {
+        /// Smallest value.
+        const MIN: Self;
+        /// Largest value, as `f64`.
+        const MAX_F64: f64;
+        /// `x` (an integer in range) as a sample.
+        fn from_f64(x: f64) -> Self;
+    }
+    impl Sample for i16 {
+        const MIN: i16 = i16::MIN;
+        const MAX_F64: f64 = i16::MAX as f64;
+        fn from_f64(x: f64) -> i16 {
+            x as i16
+        }
+    }
+    impl Sample for u8 {
+        const MIN: u8 = 0;
+        const MAX_F64: f64 = u8::MAX as f64;
+        fn from_f64(x: f64) -> u8 {
+            x as u8
+        }
+    }
+
+    /// Work units per thread. The output does not depend on how the layers are split (vertices are
+    /// numbered in global raster order and triangles by cube, whatever the split), so the split may
+    /// follow the thread count; a few units per thread let the workers balance slabs with more bone.
+    const SLABS_PER_THREAD: usize = 4;
+
+    /// An empty span of padded x indices.
+    const EMPTY: (u32, u32) = (u32::MAX, 0);
+
+    /// Eight flag bytes from `i` as one word.
+    #[inline]
+    fn word(b: &[u8], i: usize) -> u64 {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&b[i..i + 8]);
+        u64::from_le_bytes(w)
+    }
+
+    #[inline]
+    fn union(a: (u32, u32), b: (u32, u32)) -> (u32, u32) {
+        (a.0.min(b.0), a.1.max(b.1))
+    }
+
+    /// First and last index of a sample above `t` in `row`. Most rows of a CT hold nothing above
+    /// the threshold: one vectorised max over the whole row settles those.
+    #[inline]
+    fn inside_span<S: Sample>(row: &[S], t: S) -> Option<(usize, usize)> {
+        const C: usize = 32;
+        let max = |c: &[S]| c.iter().copied().fold(S::MIN, Ord::max);
+        if max(row) <= t {
+            return None;
+        }
+        let n_chunks = row.len().div_ceil(C);
+        let chunk = |ci: usize| &row[ci * C..((ci + 1) * C).min(row.len())];
+        let first_chunk = (0..n_chunks).find(|&ci| max(chunk(ci)) > t)?;
+        let first = first_chunk * C + chunk(first_chunk).iter().position(|&v| v > t)?;
+        let last_chunk = (first_chunk..n_chunks).rev().find(|&ci| max(chunk(ci)) > t)?;
+        let last = last_chunk * C + chunk(last_chunk).iter().rposition(|&v| v > t)?;
+        Some((first, last))
+    }
+
+    /// One corner layer: inside flags (0 or 1, zero outside the spans), the span of each padded row,
+    /// and the vertex ids of the x, y and z edges from each corner (stale outside crossings: the case
+    /// table only looks up crossing edges, and every crossing edge is written before it is read).
+    struct Layer {
+        flags: Vec<u8>,
+        span: Vec<(u32, u32)>,
+        ex: Vec<u32>,
+        ey: Vec<u32>,
+        ez: Vec<u32>,
+    }
+
+    impl Layer {
+        fn new(n: usize, py: usize, ids: bool) -> Self {
+            let m = if ids { n } else { 0 };
+            Layer { flags: vec![0; n], span: vec![EMPTY; py], ex: vec![0; m], ey: vec![0; m], ez: vec![0; m] }
+        }
+    }
+
+    /// Per-worker scratch, reused across the slabs a worker takes.
+    struct Scratch {
+        lo: Layer,
+        hi: Layer,
+        col: Vec<u8>,
+    }
+
+    /// Where a slab's output goes. In the counting pass the slices are empty and only the counters
+    /// move; in the emitting pass vertex `id` (global) is written to `pos[id − first_id]` when the
+    /// slab owns it (`id < end_id`), and triangles to `tris` in order.
+    struct Sink<'a> {
+        next_id: u32,
+        first_id: u32,
+        end_id: u32,
+        pos: &'a mut [[f64; 3]],
+        tris: &'a mut [[u32; 3]],
+        n_tris: usize,
+    }
+
+    struct Grid<'a, S> {
+        data: &'a [S],
+        dims: [usize; 3],
+        px: usize,
+        py: usize,
+        t: S,
+        iso: f64,
+        origin: Point3,
+        axes: [Vector3; 3],
+        flip: bool,
+    }
+
+    impl<S: Sample> Grid<'_, S> {
+        /// Sample at padded corner `(pi, pj, pk)` as `f64`; NaN in the padding.
+        #[inline]
+        fn value(&self, pi: usize, pj: usize, pk: usize) -> f64 {
+            let [nx, ny, nz] = self.dims;
+            if pi >= 1 && pi <= nx && pj >= 1 && pj <= ny && pk >= 1 && pk <= nz {
+                self.data[(pi - 1) + nx * ((pj - 1) + ny * (pk - 1))].into()
+            } else {
+                f64::NAN
+            }
+        }
+
+        /// The crossing on the edge from padded corner `(pi, pj, pk)` along `axis`: the same
+        /// arithmetic as the generic path, so positions agree to the bit.
+        #[inline]
+        fn crossing(&self, pi: usize, pj: usize, pk: usize, axis: usize) -> Point3 {
+            let va = self.value(pi, pj, pk);
+            let vb = match axis {
+                0 => self.value(pi + 1, pj, pk),
+                1 => self.value(pi, pj + 1, pk),
+                _ => self.value(pi, pj, pk + 1),
+            };
+            let mut t = (self.iso - va) / (vb - va);
+            if !t.is_finite() {
+                t = 0.5;
+            }
+            let t = t.clamp(tol::ISO_EDGE_T_MIN, 1.0 - tol::ISO_EDGE_T_MIN);
+            let mut ijk = [pi as f64 - 1.0, pj as f64 - 1.0, pk as f64 - 1.0];
+            ijk[axis] += t;
+            self.origin + self.axes[0] * ijk[0] + self.axes[1] * ijk[1] + self.axes[2] * ijk[2]
+        }
+
+        /// Classifies padded corner layer `pk` into `l`, clearing what the layer held before. The row
+        /// spans are searched (`spans` is `None`) or taken from the counting pass.
+        fn sample(&self, pk: usize, l: &mut Layer, spans: Option<&[(u32, u32)]>) {
+            let px = self.px;
+            for (pj, s) in l.span.iter_mut().enumerate() {
+                if s.0 <= s.1 {
+                    l.flags[pj * px + s.0 as usize..=pj * px + s.1 as usize].fill(0);
+                }
+                *s = EMPTY;
+            }
+            let [nx, ny, nz] = self.dims;
+            if pk == 0 || pk > nz {
+                return;
+            }
+            let k = pk - 1;
+            let t = self.t;
+            for j in 0..ny {
+                let row = &self.data[nx * (j + ny * k)..][..nx];
+                let span = match spans {
+                    None => inside_span(row, t),
+                    Some(sp) => {
+                        let s = sp[j + ny * k];
+                        (s.0 <= s.1).then(|| (s.0 as usize - 1, s.1 as usize - 1))
+                    }
+                };
+                if let Some((a, b)) = span {
+                    let base = (j + 1) * px + 1;
+                    for (f, &v) in l.flags[base + a..=base + b].iter_mut().zip(&row[a..=b]) {
+                        *f = (v > t) as u8;
+                    }
+                    l.span[j + 1] = (a as u32 + 1, b as u32 + 1);
+                }
+            }
+        }
+
+        /// Counts (or emits) a vertex on the edge of padded corner `lin` along `axis`; its id.
+        #[inline(always)]
+        fn vertex<const EMIT: bool>(
+            &self,
+            sink: &mut Sink,
+            (pi, pj, pk): (usize, usize, usize),
+            axis: usize,
+        ) -> u32 {
+            let id = sink.next_id;
+            sink.next_id += 1;
+            if EMIT && id < sink.end_id {
+                sink.pos[(id - sink.first_id) as usize] = self.crossing(pi, pj, pk, axis).coords.into();
+            }
+            id
+        }
+
+        /// Vertices on the x and y edges of corner layer `pk`, in raster order (x before y per corner).
+        fn inplane_vertices<const EMIT: bool>(&self, pk: usize, l: &mut Layer, sink: &mut Sink) {
+            let (px, py) = (self.px, self.py);
+            for pj in 0..py {
+                let s = l.span[pj];
+                let xs = if s.0 <= s.1 { (s.0 - 1, s.1) } else { EMPTY };
+                let has_y = pj + 1 < py;
+                let ys = if has_y { union(s, l.span[pj + 1]) } else { EMPTY };
+                let u = union(xs, ys);
+                if u.0 > u.1 {
+                    continue;
+                }
+                let (mut pi, end) = (u.0 as usize, u.1 as usize + 1);
+                while pi < end {
+                    let a = pi + px * pj;
+                    // Eight corners at once: no x or y crossing among them.
+                    if pi + 8 <= end {
+                        let w = word(&l.flags, a);
+                        let dx = w ^ word(&l.flags, a + 1);
+                        let dy = if has_y { w ^ word(&l.flags, a + px) } else { 0 };
+                        if dx | dy == 0 {
+                            pi += 8;
+                            continue;
+                        }
+                        if !EMIT {
+                            sink.next_id += dx.count_ones() + dy.count_ones();
+                            pi += 8;
+                            continue;
+                        }
+                    }
+                    let f = l.flags[a];
+                    if f != l.flags[a + 1] {
+                        let id = self.vertex::<EMIT>(sink, (pi, pj, pk), 0);
+                        if EMIT {
+                            l.ex[a] = id;
+                        }
+                    }
+                    if has_y && f != l.flags[a + px] {
+                        let id = self.vertex::<EMIT>(sink, (pi, pj, pk), 1);
+                        if EMIT {
+                            l.ey[a] = id;
+                        }
+                    }
+                    pi += 1;
+                }
+            }
+        }
+
+        /// Vertices on the z edges from corner layer `pk` (in `lo`) to `pk + 1` (in `hi`).
+        fn z_vertices<const EMIT: bool>(&self, pk: usize, lo: &mut Layer, hi: &Layer, sink: &mut Sink) {
+            let px = self.px;
+            for pj in 0..self.py {
+                let u = union(lo.span[pj], hi.span[pj]);
+                if u.0 > u.1 {
+                    continue;
+                }
+                let (mut pi, end) = (u.0 as usize, u.1 as usize + 1);
+                while pi < end {
+                    let a = pi + px * pj;
+                    if pi + 8 <= end {
+                        let d = word(&lo.flags, a) ^ word(&hi.flags, a);
+                        if d == 0 {
+                            pi += 8;
+                            continue;
+                        }
+                        if !EMIT {
+                            sink.next_id += d.count_ones();
+                            pi += 8;
+                            continue;
+                        }
+                    }
+                    if lo.flags[a] != hi.flags[a] {
+                        let id = self.vertex::<EMIT>(sink, (pi, pj, pk), 2);
+                        if EMIT {
+                            lo.ez[a] = id;
+                        }
+                    }
+                    pi += 1;
+                }
+            }
+        }
+
+        /// Triangles of the cubes between corner layers `lo` and `hi`; `col` is scratch.
+        fn cubes<const EMIT: bool>(
+            &self,
+            lo: &Layer,
+            hi: &Layer,
+            table: &CaseTable,
+            col: &mut Vec<u8>,
+            sink: &mut Sink,
+        ) {
+            let px = self.px;
+            for pj in 0..self.py - 1 {
+                let u = union(union(lo.span[pj], lo.span[pj + 1]), union(hi.span[pj], hi.span[pj + 1]));
+                if u.0 > u.1 {
+                    continue;
+                }
+                // Cube pi has corners pi and pi + 1: cubes c0..=c1 touch every inside corner.
+                let (c0, c1) = (u.0 as usize - 1, u.1 as usize);
+                let r = c0 + px * pj..c1 + 2 + px * pj;
+                let r1 = r.start + px..r.end + px;
+                // The four corners of each column as case bits 0, 2, 4, 6 (its x = 0 corners); shifted
+                // by one they are bits 1, 3, 5, 7 (the x = 1 corners of the cube before).
+                col.clear();
+                col.extend(
+                    lo.flags[r.clone()]
+                        .iter()
+                        .zip(&lo.flags[r1.clone()])
+                        .zip(hi.flags[r].iter().zip(&hi.flags[r1]))
+                        .map(|((&a, &b), (&c, &d))| a | b << 2 | c << 4 | d << 6),
+                );
+                let n_cubes = col.len() - 1;
+                let mut q = 0;
+                while q < n_cubes {
+                    // Eight cubes at once, all outside or all inside: nine equal uniform columns.
+                    if q + 9 <= col.len() {
+                        let w = word(col, q);
+                        if w == word(col, q + 1) && (w == 0 || w == 0x5555_5555_5555_5555) {
+                            q += 8;
+                            continue;
+                        }
+                    }
+                    let case = (col[q] | col[q + 1] << 1) as usize;
+                    let a = c0 + q + px * pj;
+                    q += 1;
+                    if case == 0 || case == 255 {
+                        continue;
+                    }
+                    let (s, e) = (table.offsets[case] as usize, table.offsets[case + 1] as usize);
+                    if !EMIT {
+                        sink.n_tris += e - s;
+                        continue;
+                    }
+                    let id = |e: u8| -> u32 {
+                        let e = e as usize;
+                        let (axis, m) = (e / 4, e % 4);
+                        match axis {
+                            0 => (if m & 2 != 0 { hi } else { lo }).ex[a + px * (m & 1)],
+                            1 => (if m & 2 != 0 { hi } else { lo }).ey[a + (m & 1)],
+                            _ => lo.ez[a + (m & 1) + px * ((m >> 1) & 1)],
+                        }
+                    };
+                    for t in &table.tris[s..e] {
+                        let (a, b, c) = (id(t[0]), id(t[1]), id(t[2]));
+                        sink.tris[sink.n_tris] = if self.flip { [a, c, b] } else { [a, b, c] };
+                        sink.n_tris += 1;
+                    }
+                }
+            }
+        }
+
+        /// Cube layers `c0..c1` (padded), in the order of the generic path: corner layers `c0..c1`
+        /// owned, the in-plane edges of `c1` borrowed from the next slab. The counting pass records
+        /// the row spans of its own layers in `spans_out` (rows of real layers `c0 − 1..c1 − 1`).
+        fn slab<const EMIT: bool>(
+            &self,
+            sc: &mut Scratch,
+            (c0, c1): (usize, usize),
+            table: &CaseTable,
+            spans_in: Option<&[(u32, u32)]>,
+            mut spans_out: Option<&mut Vec<(u32, u32)>>,
+            sink: &mut Sink,
+        ) {
+            let Scratch { lo, hi, col } = sc;
+            let ny = self.dims[1];
+            let mut keep_spans = |pk: usize, l: &Layer| {
+                if let Some(out) = spans_out.as_deref_mut() {
+                    if pk >= 1 && pk <= self.dims[2] && pk < c1 {
+                        out.extend_from_slice(&l.span[1..=ny]);
+                    }
+                }
+            };
+            self.sample(c0, lo, spans_in);
+            keep_spans(c0, lo);
+            self.inplane_vertices::<EMIT>(c0, lo, sink);
+            for pk in c0..c1 {
+                self.sample(pk + 1, hi, spans_in);
+                keep_spans(pk + 1, hi);
+                self.z_vertices::<EMIT>(pk, lo, hi, sink);
+                if pk + 1 == c1 {
+                    sink.end_id = if EMIT { sink.end_id } else { sink.next_id };
+                    if !EMIT {
+                        // Counting ends here: the borrowed layer's vertices belong to the next slab.
+                        self.cubes::<EMIT>(lo, hi, table, col, sink);
+                        break;
+                    }
+                }
+                self.inplane_vertices::<EMIT>(pk + 1, hi, sink);
+                self.cubes::<EMIT>(lo, hi, table, col, sink);
+                std::mem::swap(lo, hi);
+            }
+        }
+    }
+
+    /// Runs `f(scratch, slab)` for every slab on the rayon pool, one scratch per worker, results in
+    /// slab order.
+    fn for_slabs<R: Send>(
+        n: usize,
+        init: impl Fn() -> Scratch + Sync,
+        f: impl Fn(&mut Scratch, usize) -> R + Sync,
+    ) -> Vec<R> {
+        let next = AtomicUsize::new(0);
+        let results: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
+        let workers = rayon::current_num_threads().clamp(1, n.max(1));
+        (0..workers).into_par_iter().for_each(|_| {
+            let mut sc = init();
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= n {
+                    break;
+                }
+                let r = f(&mut sc, i);
+                *results[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            }
+        });
+        results.into_iter().filter_map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner())).collect()
+    }
+
+    /// The fast extraction, or `None` where the generic path must run (`Inside::Below`, NaN iso, or an
+    /// iso value below every representable sample).
+    ///
+    /// Two passes over slabs of cube layers. The first searches every row's inside span and counts
+    /// each slab's vertices and triangles; a prefix sum gives each slab its first vertex and triangle
+    /// index; the second pass (reading only the spans) writes vertex records and triangles straight
+    /// into the output arrays, and the positions are computed from the records in parallel.
+    pub(super) fn extract<S: Sample>(vol: &Volume<S>, opts: &IsoOptions) -> Option<TriMesh> {
+        if opts.inside != Inside::Above || opts.iso.is_nan() {
+            return None;
+        }
+        let tf = opts.iso.floor();
+        let min: f64 = S::MIN.into();
+        if tf < min {
+            return None;
+        }
+        if tf >= S::MAX_F64 {
+            return Some(TriMesh::default());
+        }
+        let dims = vol.dims();
+        let spacing = vol.spacing();
+        let dir = vol.direction();
+        let axes = [
+            dir.column(0).into_owned() * spacing[0],
+            dir.column(1).into_owned() * spacing[1],
+            dir.column(2).into_owned() * spacing[2],
+        ];
+        let (px, py) = (dims[0] + 2, dims[1] + 2);
+        let grid = Grid {
+            data: vol.data(),
+            dims,
+            px,
+            py,
+            t: S::from_f64(tf),
+            iso: opts.iso,
+            origin: vol.origin(),
+            axes,
+            flip: dir.determinant() < 0.0,
+        };
+        let table = case_table();
+        let n_cube_layers = dims[2] + 1;
+        let n_slabs = (SLABS_PER_THREAD * rayon::current_num_threads()).clamp(1, n_cube_layers);
+        let per = n_cube_layers.div_ceil(n_slabs);
+        let slabs: Vec<(usize, usize)> =
+            (0..n_cube_layers).step_by(per).map(|c0| (c0, (c0 + per).min(n_cube_layers))).collect();
+        let n = px * py;
+
+        // Pass 1: spans and counts.
+        let counted = for_slabs(
+            slabs.len(),
+            || Scratch { lo: Layer::new(n, py, false), hi: Layer::new(n, py, false), col: Vec::new() },
+            |sc, s| {
+                let mut spans = Vec::new();
+                let mut sink =
+                    Sink { next_id: 0, first_id: 0, end_id: 0, pos: &mut [], tris: &mut [], n_tris: 0 };
+                grid.slab::<false>(sc, slabs[s], table, None, Some(&mut spans), &mut sink);
+                (spans, sink.end_id as usize, sink.n_tris)
+            },
+        );
+        let mut spans = Vec::with_capacity(dims[1] * dims[2]);
+        let (mut nv, mut nt) = (0usize, 0usize);
+        let mut bases = Vec::with_capacity(counted.len());
+        for (sp, v, t) in &counted {
+            spans.extend_from_slice(sp);
+            bases.push((nv, nt, *v, *t));
+            nv += v;
+            nt += t;
+        }
+        drop(counted);
+        if nv > u32::MAX as usize {
+            return None;
+        }
+
+        // Pass 2: records and triangles into their final places.
+        // Zeroed allocations: fresh pages, faulted in by the workers that write them.
+        let mut pos = vec![[0.0f64; 3]; nv];
+        let mut triangles = vec![[0u32; 3]; nt];
+        let mut parts = Vec::with_capacity(slabs.len());
+        let (mut rrest, mut trest) = (pos.as_mut_slice(), triangles.as_mut_slice());
+        for &(_, _, v, t) in &bases {
+            let (r, rr) = rrest.split_at_mut(v);
+            let (t, tr) = trest.split_at_mut(t);
+            parts.push(Mutex::new(Some((r, t))));
+            rrest = rr;
+            trest = tr;
+        }
+        let spans = &spans[..];
+        for_slabs(
+            slabs.len(),
+            || Scratch { lo: Layer::new(n, py, true), hi: Layer::new(n, py, true), col: Vec::new() },
+            |sc, s| {
+                let taken = parts[s].lock().unwrap_or_else(|e| e.into_inner()).take();
+                if let Some((r, t)) = taken {
+                    let (v0, _, v, _) = bases[s];
+                    let mut sink = Sink {
+                        next_id: v0 as u32,
+                        first_id: v0 as u32,
+                        end_id: (v0 + v) as u32,
+                        pos: r,
+                        tris: t,
+                        n_tris: 0,
+                    };
+                    grid.slab::<true>(sc, slabs[s], table, Some(spans), None, &mut sink);
+                }
+            },
+        );
+        drop(parts);
+        // Same size and alignment: collected in place, no new allocation.
+        let positions: Vec<Point3> = pos.into_iter().map(Point3::from).collect();
+        Some(TriMesh::from_parts_trusted(positions, triangles))
+    }
 }
 
 #[cfg(test)]
