@@ -28,7 +28,11 @@
 //! [`ContactSpec::max_iterations`] is reached. With the direct solver the active-set iterations
 //! share one sparsity pattern that holds every candidate (inactive ones with no value), so the
 //! constraint map, the base assembly, the nested-dissection ordering and the symbolic
-//! factorization are made once and each iteration only refactorizes numerically.
+//! factorization are made once; an iteration whose active penalties differ from those of the last
+//! numeric factorization by at most 128 solves through a Sherman–Morrison–Woodbury update of it
+//! (Hager, "Updating the inverse of a matrix", SIAM Review 31, 1989: one block solve with the
+//! changed penalties' columns and an `m × m` dense system, checked by its residual), and only
+//! larger changes refactorize.
 //!
 //! Friction ([`ContactPair::friction_coefficient`] μ > 0): regularised Coulomb friction by
 //! penalty (Wriggers 2006, the penalty regularisation of the Coulomb law: a tangential "stick"
@@ -412,9 +416,11 @@ pub struct ContactReport {
     pub slip_pairs: usize,
     /// Sum of the magnitudes of the frictional pairs' tangential forces (N).
     pub total_tangential_force_n: f64,
-    /// Numeric factorizations made (direct solver): solves whose closed and sticking pairs were
-    /// those of the solve before reuse its factorization, as only the friction forces changed.
-    pub refactorizations: usize,
+    /// Numeric factorizations made (direct solver; 0 with CG).
+    pub factorizations: usize,
+    /// Solves made by a low-rank (Sherman–Morrison–Woodbury) update of the last factorization,
+    /// where at most 128 penalties were switched on or off since it (direct solver).
+    pub low_rank_updates: usize,
 }
 
 /// State of a contact candidate in the active-set loop.
@@ -470,7 +476,6 @@ pub fn solve_with_contact(
     let fbase = work.forces.len();
     let mut history = Vec::new();
     let mut converged = false;
-    let mut refactorizations = 0usize;
     let mut sol;
     let mut gaps;
     // Direct solver: one pattern holding every candidate, ordered and analysed once.
@@ -479,22 +484,25 @@ pub fn solve_with_contact(
         .map(|c| if c.friction_coefficient > 0.0 { c.pattern_penalty() } else { c.penalty() })
         .collect();
     let mut sweep = PenaltySweep::new(model, &pattern, opts, progress)?;
-    let mut last_matrix_state: Option<Vec<bool>> = None;
     loop {
         work.penalties.truncate(base);
         work.forces.truncate(fbase);
+        // Each penalty keyed by its candidate and kind (normal, first and second tangent), so that
+        // the sweep can tell which ones changed since its factorization.
+        let mut keyed: Vec<(u64, Penalty)> = Vec::new();
         for (i, c) in cands.iter().enumerate() {
+            let key = 3 * i as u64;
             match state[i] {
                 PairState::Open => {}
                 PairState::Stick => {
-                    work.penalties.push(c.penalty());
+                    keyed.push((key, c.penalty()));
                     if c.friction_coefficient > 0.0 {
-                        work.penalties.push(c.stick_penalty(&tangents[i].0));
-                        work.penalties.push(c.stick_penalty(&tangents[i].1));
+                        keyed.push((key + 1, c.stick_penalty(&tangents[i].0)));
+                        keyed.push((key + 2, c.stick_penalty(&tangents[i].1)));
                     }
                 }
                 PairState::Slip => {
-                    work.penalties.push(c.penalty());
+                    keyed.push((key, c.penalty()));
                     // The friction force on the slave side opposes the slip (−F·ŝ, weighted).
                     let (f, dir) = slip[i];
                     for &(n, w) in &c.weights {
@@ -503,20 +511,11 @@ pub fn solve_with_contact(
                 }
             }
         }
-        // The matrix depends on which pairs are closed and which stick, not on the slip forces.
-        let matrix_state: Vec<bool> =
-            state.iter().flat_map(|s| [*s != PairState::Open, *s == PairState::Stick]).collect();
-        let refactor = last_matrix_state.as_ref() != Some(&matrix_state);
+        work.penalties.extend(keyed.iter().map(|(_, p)| p.clone()));
         sol = match &mut sweep {
-            Some(s) => {
-                s.solve(&work, &work.penalties[base..], &work.forces[fbase..], refactor, opts, progress)?
-            }
+            Some(s) => s.solve(&work, &keyed, &work.forces[fbase..], opts, progress)?,
             None => solve(&work, opts, progress)?,
         };
-        if refactor {
-            refactorizations += 1;
-        }
-        last_matrix_state = Some(matrix_state);
         gaps = cands.iter().map(|c| c.gap_mm(&sol.displacement_mm)).collect::<Vec<f64>>();
         history.push(state.iter().filter(|s| **s != PairState::Open).count());
         // Pairs penetrating by more than the length tolerance are closed next (a closed one is
@@ -578,7 +577,8 @@ pub fn solve_with_contact(
         stick_pairs: 0,
         slip_pairs: 0,
         total_tangential_force_n: 0.0,
-        refactorizations,
+        factorizations: sweep.as_ref().map_or(0, |s| s.factorizations),
+        low_rank_updates: sweep.as_ref().map_or(0, |s| s.low_rank_solves),
     };
     for (i, (c, &g)) in cands.iter().zip(&gaps).enumerate() {
         if closed(i) {

@@ -281,7 +281,23 @@ pub(crate) struct PenaltySweep {
     setup_s: f64,
     /// The first factorization's memory estimate (bytes).
     memory_bytes: u64,
+    /// Keys and penalties of the candidates in the factorized matrix.
+    factored: std::collections::BTreeMap<u64, crate::Penalty>,
+    /// Solves made by a low-rank update of the factorization instead of a refactorization.
+    pub(crate) low_rank_solves: usize,
+    /// Numeric factorizations made.
+    pub(crate) factorizations: usize,
 }
+
+/// Largest rank of a low-rank (Woodbury) update of the factorization: up to this many penalties
+/// switched on or off since the last factorization are applied through `m + 1` block solves and
+/// an `m × m` dense system instead of a new numeric factorization (`m` columns of `n` reduced
+/// dofs are held in memory: 128 × 732 k dofs is 750 MB).
+const LOW_RANK_MAX: usize = 128;
+
+/// A low-rank solve is accepted when its relative residual (after one step of iterative
+/// refinement) is at most this; otherwise the matrix is refactorized.
+const LOW_RANK_RESIDUAL: f64 = 1e-10;
 
 impl PenaltySweep {
     /// Prepares the sweep for `model` (its own penalties always on) and `candidates`; `None` when
@@ -310,26 +326,31 @@ impl PenaltySweep {
             ordering: opts.ordering,
             setup_s: t0.elapsed().as_secs_f64(),
             memory_bytes: 0,
+            factored: Default::default(),
+            low_rank_solves: 0,
+            factorizations: 0,
         }))
     }
 
     /// Solves `model` — the model of [`PenaltySweep::new`] with `active` (penalties on the dofs of
-    /// the candidates) appended to its penalties and `extra_forces` to its forces, used for the
-    /// reactions — reusing the ordering and the symbolic factorization of the earlier solves.
-    /// With `refactor` false the last numeric factorization is reused too: the caller guarantees
-    /// that `active` is the previous call's (only the forces changed).
+    /// the candidates, each with a key that names it across calls) appended to its penalties and
+    /// `extra_forces` to its forces, used for the reactions — reusing the ordering and the
+    /// symbolic factorization of the earlier solves. When the active penalties differ from those
+    /// of the last factorization by at most [`LOW_RANK_MAX`], the solve updates that
+    /// factorization by the Sherman–Morrison–Woodbury formula instead of refactorizing; when they
+    /// are the same, it only solves.
     pub(crate) fn solve(
         &mut self,
         model: &Model,
-        active: &[crate::Penalty],
+        active: &[(u64, crate::Penalty)],
         extra_forces: &[crate::NodalForce],
-        refactor: bool,
         opts: &SolveOptions,
         progress: &dyn Progress,
     ) -> Result<Solution, FeaError> {
         let t0 = Instant::now();
         let mut sys = self.base.clone();
-        crate::assembly::add_penalties(&mut sys, &self.map, active);
+        let plain: Vec<crate::Penalty> = active.iter().map(|(_, p)| p.clone()).collect();
+        crate::assembly::add_penalties(&mut sys, &self.map, &plain);
         for f in extra_forces {
             if f.node as usize >= model.mesh.num_nodes() || !f.force_n.iter().all(|v| v.is_finite()) {
                 return Err(FeaError::InvalidModel { what: format!("contact force on node {}", f.node) });
@@ -343,36 +364,176 @@ impl PenaltySweep {
         }
         let assembly_s = std::mem::take(&mut self.setup_s) + t0.elapsed().as_secs_f64();
         let mut report = new_report(model, &self.map, &sys, SolverKind::Cholesky, assembly_s);
+        let new_set: std::collections::BTreeMap<u64, crate::Penalty> = active.iter().cloned().collect();
         let ur = if sys.n == 0 {
             Vec::new()
         } else {
-            match &mut self.factor {
-                Some(f) => {
-                    report.ordering = Some(self.ordering);
-                    report.nnz_l = f.symbolic.len_val();
-                    report.peak_memory_estimate_bytes = self.memory_bytes;
-                    if refactor {
-                        f.refactor(&sys, &self.node_of, &mut report, progress)?;
+            let mut ur = None;
+            if let Some(f) = &self.factor {
+                report.ordering = Some(self.ordering);
+                report.nnz_l = f.symbolic.len_val();
+                report.peak_memory_estimate_bytes = self.memory_bytes;
+                // Penalties switched on (+k) and off (−k) since the factorization.
+                let mut delta: Vec<(f64, &crate::Penalty)> = Vec::new();
+                for (k, p) in &new_set {
+                    if self.factored.get(k) != Some(p) {
+                        delta.push((1.0, p));
                     }
                 }
-                None => {
-                    self.factor =
-                        Some(CholFactor::new(&sys, &self.node_of, self.ordering, &mut report, progress)?);
-                    self.ordering = report.ordering.unwrap_or(self.ordering);
-                    self.memory_bytes = report.peak_memory_estimate_bytes;
+                for (k, p) in &self.factored {
+                    match new_set.get(k) {
+                        Some(q) if q == p => {}
+                        _ => delta.push((-1.0, p)),
+                    }
+                }
+                if delta.len() <= LOW_RANK_MAX {
+                    let t = Instant::now();
+                    progress.stage("solve (low-rank update)", 0);
+                    let x = low_rank_solve(f, &self.map, &sys, &delta)?;
+                    report.solve_s = t.elapsed().as_secs_f64();
+                    progress.finish();
+                    if let Some(x) = x {
+                        if !delta.is_empty() {
+                            self.low_rank_solves += 1;
+                        }
+                        ur = Some(x);
+                    }
                 }
             }
-            let t = Instant::now();
-            progress.stage("solve", 0);
-            let f =
-                self.factor.as_ref().ok_or_else(|| FeaError::SolverFailed { what: "no factor".into() })?;
-            let ur = f.solve(&sys.rhs)?;
-            report.solve_s = t.elapsed().as_secs_f64();
-            progress.finish();
-            ur
+            match ur {
+                Some(x) => x,
+                None => {
+                    match &mut self.factor {
+                        Some(f) => f.refactor(&sys, &self.node_of, &mut report, progress)?,
+                        None => {
+                            self.factor = Some(CholFactor::new(
+                                &sys,
+                                &self.node_of,
+                                self.ordering,
+                                &mut report,
+                                progress,
+                            )?);
+                            self.ordering = report.ordering.unwrap_or(self.ordering);
+                            self.memory_bytes = report.peak_memory_estimate_bytes;
+                        }
+                    }
+                    self.factored = new_set;
+                    self.factorizations += 1;
+                    let t = Instant::now();
+                    progress.stage("solve", 0);
+                    let f = self
+                        .factor
+                        .as_ref()
+                        .ok_or_else(|| FeaError::SolverFailed { what: "no factor".into() })?;
+                    let x = f.solve(&sys.rhs)?;
+                    report.solve_s = t.elapsed().as_secs_f64();
+                    progress.finish();
+                    x
+                }
+            }
         };
         finish_solution(model, &self.map, &sys, &ur, opts, report, t0)
     }
+}
+
+/// The reduced-dof vector `c_r` of a penalty (`c·u` through the constraint map), sorted by dof.
+fn reduced_terms(map: &DofMap, p: &crate::Penalty) -> Vec<(u32, f64)> {
+    let mut cr: Vec<(u32, f64)> = Vec::new();
+    for &(d, c) in &p.terms {
+        let (idx, coef, _) = map.terms(d as usize);
+        cr.extend(idx.iter().zip(coef).map(|(&r, &k)| (r, c * k)));
+    }
+    cr.sort_unstable_by_key(|t| t.0);
+    let mut out: Vec<(u32, f64)> = Vec::with_capacity(cr.len());
+    for (r, c) in cr {
+        match out.last_mut() {
+            Some(l) if l.0 == r => l.1 += c,
+            _ => out.push((r, c)),
+        }
+    }
+    out
+}
+
+/// Solves `sys` (matrix `A = A₀ + U C Uᵀ`, `A₀` the factorized matrix, the columns of `U` the
+/// reduced vectors of the `delta` penalties and `C` their signed stiffnesses) by the
+/// Sherman–Morrison–Woodbury formula `A⁻¹b = A₀⁻¹b − Z S⁻¹ Uᵀ A₀⁻¹ b`, `Z = A₀⁻¹U`,
+/// `S = C⁻¹ + Uᵀ Z`, with one step of iterative refinement. `None` when `S` is singular or the
+/// residual stays above [`LOW_RANK_RESIDUAL`] (the caller refactorizes).
+fn low_rank_solve(
+    f: &CholFactor,
+    map: &DofMap,
+    sys: &ReducedSystem,
+    delta: &[(f64, &crate::Penalty)],
+) -> Result<Option<Vec<f64>>, FeaError> {
+    let n = sys.n;
+    let m = delta.len();
+    let cols: Vec<Vec<(u32, f64)>> = delta.iter().map(|(_, p)| reduced_terms(map, p)).collect();
+    // Block solve of [U | b].
+    let mut z = Mat::<f64>::zeros(n, m + 1);
+    for (j, c) in cols.iter().enumerate() {
+        for &(r, v) in c {
+            z[(r as usize, j)] = v;
+        }
+    }
+    for i in 0..n {
+        z[(i, m)] = sys.rhs[i];
+    }
+    f.solve_block(&mut z)?;
+    // S = C⁻¹ + Uᵀ Z, LU-factorized once.
+    let mut smat = nalgebra::DMatrix::<f64>::zeros(m, m);
+    for (i, c) in cols.iter().enumerate() {
+        for j in 0..m {
+            smat[(i, j)] = c.iter().map(|&(r, v)| v * z[(r as usize, j)]).sum::<f64>();
+        }
+        smat[(i, i)] += 1.0 / (delta[i].0 * delta[i].1.stiffness_n_per_mm);
+    }
+    let lu = smat.lu();
+    // x = y − Z S⁻¹ Uᵀ y for y = A₀⁻¹ r.
+    let correct = |y: &mut [f64], zc: &Mat<f64>| -> Option<()> {
+        if m == 0 {
+            return Some(());
+        }
+        let w = nalgebra::DVector::from_iterator(
+            m,
+            cols.iter().map(|c| c.iter().map(|&(r, v)| v * y[r as usize]).sum::<f64>()),
+        );
+        let t = lu.solve(&w)?;
+        if !t.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        y.par_iter_mut().enumerate().with_min_len(4096).for_each(|(i, yi)| {
+            let mut s = 0.0;
+            for j in 0..m {
+                s += zc[(i, j)] * t[j];
+            }
+            *yi -= s;
+        });
+        Some(())
+    };
+    let mut x: Vec<f64> = (0..n).map(|i| z[(i, m)]).collect();
+    if correct(&mut x, &z).is_none() {
+        return Ok(None);
+    }
+    let den = norm2(&sys.rhs).max(f64::MIN_POSITIVE);
+    let residual = |x: &[f64]| -> Vec<f64> {
+        let mut r = vec![0.0; n];
+        sys.matvec(x, &mut r);
+        r.iter_mut().zip(&sys.rhs).for_each(|(a, b)| *a = b - *a);
+        r
+    };
+    let r = residual(&x);
+    if norm2(&r) / den > LOW_RANK_RESIDUAL * 1e-2 {
+        // One step of iterative refinement.
+        let mut dx = f.solve(&r)?;
+        if correct(&mut dx, &z).is_none() {
+            return Ok(None);
+        }
+        x.iter_mut().zip(&dx).for_each(|(a, b)| *a += b);
+        if norm2(&residual(&x)) / den > LOW_RANK_RESIDUAL {
+            return Ok(None);
+        }
+    }
+    Ok(Some(x))
 }
 
 /// Euclidean norm, summed in fixed chunks in index order (deterministic).
@@ -682,6 +843,21 @@ impl CholFactor {
             });
         }
         self.values = lval;
+        Ok(())
+    }
+
+    /// `K⁻¹ B` for the columns of `b` (in place).
+    fn solve_block(&self, b: &mut Mat<f64>) -> Result<(), FeaError> {
+        let par = Par::rayon(FACTOR_TASKS);
+        let req = self.symbolic.solve_in_place_scratch::<f64>(b.ncols(), par);
+        let mut mem = MemBuffer::try_new(req)
+            .map_err(|_| FeaError::SolverFailed { what: "out of memory for the solve workspace".into() })?;
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            faer::Conj::No,
+            b.as_mut(),
+            par,
+            MemStack::new(&mut mem),
+        );
         Ok(())
     }
 

@@ -467,8 +467,9 @@ fn initial_overclosure_is_removed_strain_free() {
 }
 
 /// A tilted press (the top face pressed by δ at x = 0 and lifted by δ at x = 10) opens part of the
-/// interface, so the active set changes over several solves. The direct path reuses one ordering
-/// and symbolic factorization across them; its answer must equal a fresh direct solve of the
+/// interface, so the active set changes over several solves. The direct path reuses one ordering,
+/// symbolic and numeric factorization across them (later active sets by low-rank updates); its
+/// answer must equal a fresh direct solve of the
 /// model with the final active pairs' penalties, and the iterative path's (which reassembles each
 /// time).
 #[test]
@@ -485,6 +486,9 @@ fn active_set_iterations_reusing_the_factorization_match_fresh_solves() {
     let (sol, rep) = solve_with_contact(&model, &spec, &SolveOptions::default(), &NoProgress).unwrap();
     assert_eq!(sol.report.solver, jawcad_fea::SolverKind::Cholesky);
     assert!(rep.converged && rep.iterations >= 2, "{rep:?}");
+    // One factorization; the later active sets are low-rank updates of it.
+    assert_eq!(rep.factorizations, 1, "{rep:?}");
+    assert_eq!(rep.low_rank_updates, rep.iterations - 1, "{rep:?}");
     let cands = contact_candidates(&model.mesh, &spec).unwrap();
     assert!(rep.active_pairs > 0 && rep.active_pairs < cands.len(), "{rep:?}");
     // Fresh direct solve with the final active set.
@@ -556,7 +560,7 @@ fn sliding_blocks_transmit_mu_times_the_normal_force() {
     eprintln!("{rep:?}");
     assert!(rep.converged, "{rep:?}");
     assert!(rep.active_pairs > 0 && rep.slip_pairs == rep.active_pairs && rep.stick_pairs == 0, "{rep:?}");
-    assert!(rep.refactorizations < rep.iterations, "slip-force updates reuse the factor: {rep:?}");
+    assert!(rep.factorizations < rep.iterations, "slip-force updates reuse the factor: {rep:?}");
     let rx = top_reaction(&model, &sol.reactions_n, 0);
     let rz = top_reaction(&model, &sol.reactions_n, 2);
     let n = rep.total_normal_force_n;
