@@ -221,3 +221,33 @@ tolerance_mm = 0.01
     assert_eq!(r.maxima[1].safety_factor, None);
     assert!((r.applied_force_n[0] - f).abs() < 1e-9 * f);
 }
+
+/// `[[contact]]` takes `friction` (Coulomb μ, default 0); a negative one is a keyed error.
+#[test]
+fn contact_friction_is_parsed_and_checked() {
+    let two = r#"
+version = 1
+[[body]]
+name = "bone"
+mesh = "bone.stl"
+size_mm = 2.0
+material = "cortical-bone"
+[[body]]
+name = "screw"
+mesh = "screw.stl"
+size_mm = 0.5
+material = "Ti-6Al-7Nb"
+[[fixed]]
+body = "bone"
+region = { plane = { point = [0, 0, 0], normal = [1, 0, 0], tolerance_mm = 0.01 } }
+[[contact]]
+slave = "screw"
+master = "bone"
+"#;
+    let j = parse_job(two, Path::new("j.toml")).unwrap();
+    assert_eq!(j.contacts[0].friction, 0.0);
+    let j = parse_job(&format!("{two}friction = 0.3\n"), Path::new("j.toml")).unwrap();
+    assert_eq!(j.contacts[0].friction, 0.3);
+    let e = parse_job(&format!("{two}friction = -0.1\n"), Path::new("j.toml")).unwrap_err().to_string();
+    assert!(e.contains("key 'contact[0].friction'"), "{e}");
+}
