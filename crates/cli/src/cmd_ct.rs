@@ -14,7 +14,7 @@ use jawcad_ct::filters::{filter_scan, FilterOptions};
 use jawcad_ct::layers::LayerOptions;
 use jawcad_ct::segment::{segment_bone, SegmentOptions, Selection};
 use jawcad_ct::surface::{surface_from_mask, surface_of_mask};
-use jawcad_ct::{mandible_from_scan, MandibleOptions};
+use jawcad_ct::{mandible_from_scan, MandibleOptions, SurfaceValues};
 use jawcad_dicom::nifti::{read_nifti_labels, write_nifti, write_nifti_labels, NiftiWriteOptions};
 use jawcad_dicom::{read_scan, ScanInfo, ScanReadOptions};
 use jawcad_mesh::decimate::DecimateTarget;
@@ -95,6 +95,10 @@ pub struct MandibleArgs {
     /// Compute the histogram equalisation (reported; used for nothing else, see docs/ct.md).
     #[arg(long)]
     pub equalize: bool,
+    /// Values that place the surface's vertices: `raw` (the unfiltered CT; default) or `filtered`
+    /// (the paper's chain). The mask decides inside and outside either way.
+    #[arg(long, value_enum, default_value = "raw")]
+    pub surface_values: SurfaceValuesArg,
 }
 
 /// `ct read`.
@@ -249,6 +253,15 @@ fn decimate_target(ratio: f64, faces: Option<usize>) -> Result<DecimateTarget> {
     }
 }
 
+/// `--surface-values`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum SurfaceValuesArg {
+    /// The unfiltered CT.
+    Raw,
+    /// The filtered CT.
+    Filtered,
+}
+
 fn run_mandible(a: MandibleArgs, ctx: &Ctx) -> Result<()> {
     let mut opts = MandibleOptions { segment: seg_options(&a.seg, None), ..Default::default() };
     if a.seg.no_filters {
@@ -257,6 +270,10 @@ fn run_mandible(a: MandibleArgs, ctx: &Ctx) -> Result<()> {
     if a.equalize {
         opts.filters.equalize = Some(Default::default());
     }
+    opts.surface_values = match a.surface_values {
+        SurfaceValuesArg::Raw => SurfaceValues::Raw,
+        SurfaceValuesArg::Filtered => SurfaceValues::Filtered,
+    };
     if a.no_clean {
         opts.clean = CleanOptions::none();
     } else {

@@ -42,4 +42,4 @@ pub mod segment;
 pub mod surface;
 
 pub use error::CtError;
-pub use pipeline::{mandible_from_scan, MandibleOptions, MandibleReport, MandibleResult};
+pub use pipeline::{mandible_from_scan, MandibleOptions, MandibleReport, MandibleResult, SurfaceValues};

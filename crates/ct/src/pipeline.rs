@@ -31,6 +31,25 @@ pub struct MandibleOptions {
     pub clean: CleanOptions,
     /// Stage 5 (`None`: no layers).
     pub layers: Option<LayerOptions>,
+    /// Which CT values place the surface's vertices (the mask decides inside and outside either
+    /// way).
+    #[serde(default)]
+    pub surface_values: SurfaceValues,
+}
+
+/// The values marching cubes interpolates between the voxels on either side of the mask's
+/// boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfaceValues {
+    /// The unfiltered CT (default): the filters decide which voxels are bone, the scan's own values
+    /// place the surface. The paper's Gaussian (σ = 1 voxel) moves the +450 HU level outward by
+    /// about half a voxel, because +450 HU lies below the middle of the soft-tissue-to-cortex step;
+    /// the unfiltered values do not (phantom at 0.3 mm: 0.08 mm mean distance instead of 0.14 mm).
+    #[default]
+    Raw,
+    /// The filtered CT, as the paper's chain (which extracts the surface after filtering) does.
+    Filtered,
 }
 
 /// The scan's grid, for the report.
@@ -149,13 +168,19 @@ pub fn mandible_from_scan(
     progress.finish();
     lap("segment", &mut t);
     let cropped = crop_volume(vol, &crop)?;
-    let (filtered, _) = filter_scan(&cropped, &FilterOptions { equalize: None, ..opts.filters.clone() }, &[]);
-    drop(cropped);
-    let filtered = filtered.volume;
-    lap("filters again", &mut t);
+    let filtered = if opts.surface_values == SurfaceValues::Filtered || opts.layers.is_some() {
+        let (f, _) = filter_scan(&cropped, &FilterOptions { equalize: None, ..opts.filters.clone() }, &[]);
+        lap("filters again", &mut t);
+        Some(f.volume)
+    } else {
+        None
+    };
 
     progress.stage("surface", 1);
-    let mut w = filtered.clone();
+    let mut w = match (opts.surface_values, &filtered) {
+        (SurfaceValues::Filtered, Some(f)) => f.clone(),
+        _ => cropped,
+    };
     clamp_by_mask(&mut w, &mask, iso)?;
     let raw = isosurface(&w, &IsoOptions { iso, inside: Inside::Above });
     drop(w);
@@ -177,7 +202,11 @@ pub fn mandible_from_scan(
         None => (None, None),
         Some(lo) => {
             progress.stage("layers", 1);
-            let (l, r) = build_layers(&filtered, &mask, &mesh, lo)?;
+            let filtered = filtered.as_ref().ok_or_else(|| CtError::Empty {
+                stage: "layers",
+                what: "the filtered scan was not kept".into(),
+            })?;
+            let (l, r) = build_layers(filtered, &mask, &mesh, lo)?;
             progress.finish();
             (Some(l), Some(r))
         }

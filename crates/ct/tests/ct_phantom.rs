@@ -47,11 +47,20 @@ fn ct_phantom_raw_surface_is_within_a_scaled_0_1_mm_of_the_true_mandible() {
     let tol = 0.1 * VOXEL_MM / 0.3;
     assert!(mean_u <= tol, "unfiltered mean |d| {mean_u:.4} mm > {tol} mm");
     assert!(mean_signed_u > 0.0 && mean_signed_u < 0.35 * VOXEL_MM, "bias {mean_signed_u}");
-    // With the paper's Gaussian (σ = 1 voxel, in-plane) the +450 HU level moves further out: +450 HU
-    // is below the middle (770 HU) of the soft tissue (+40) to cortex (+1500) step, and blurring a
-    // step moves every level below its middle outward (0.58 σ for the 28 % level of a blurred step).
-    // Bound: half a voxel.
-    assert!(mean_abs <= 0.5 * VOXEL_MM, "filtered mean |d| {mean_abs:.4} mm > half a voxel");
+    // The default chain filters to segment but places the vertices by the unfiltered values: the
+    // issue's bound holds for it too.
+    assert!(mean_abs <= tol, "default (filtered mask, raw values) mean |d| {mean_abs:.4} mm > {tol} mm");
+    // Vertices placed by the filtered values (the paper's chain): the paper's Gaussian (σ = 1 voxel,
+    // in-plane) moves the +450 HU level further out: +450 HU is below the middle (770 HU) of the
+    // soft tissue (+40) to cortex (+1500) step, and blurring a step moves every level below its
+    // middle outward (0.58 σ for the 28 % level of a blurred step). Bound: half a voxel.
+    let paper = MandibleOptions { surface_values: jawcad_ct::SurfaceValues::Filtered, ..opts.clone() };
+    let (res_f, _) = mandible_from_scan(&ct.volume, &paper, &NoProgress).unwrap();
+    let mean_f = res_f.mesh.positions().iter().map(|p| sdf.distance(p).abs()).sum::<f64>()
+        / res_f.mesh.n_vertices() as f64;
+    eprintln!("default: mean |d| {mean_abs:.4} mm; filtered values: {mean_f:.4} mm");
+    assert!(mean_f <= 0.5 * VOXEL_MM, "filtered mean |d| {mean_f:.4} mm > half a voxel");
+    assert!(mean_f > mean_abs, "the Gaussian's outward shift is measurable");
     // No vertex far off: the filled mask has only the outer surface (no inner cortical wall).
     let worst = d.iter().map(|x| x.abs()).fold(0.0, f64::max);
     assert!(worst < 1.5 * VOXEL_MM, "vertex {worst} mm from the true surface");
