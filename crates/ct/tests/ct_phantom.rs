@@ -1,10 +1,10 @@
 //! The built-in phantom CT (known truth: the mandible's signed-distance field) through the chain.
 //!
-//! Voxel size: the issue asks for 0.1 mm mean distance at 0.3 mm voxels. A 0.3 mm phantom is
-//! 490 × 390 × 400 voxels, too slow for a debug-build test, so the test runs at 0.75 mm and scales
-//! the tolerance with the voxel (marching-cubes and partial-volume errors are proportional to it):
-//! mean |distance| ≤ 0.1 · 0.75 / 0.3 = 0.25 mm. The figure at 0.3 mm is measured by
-//! `cargo run --release -p jawcad-ct --example phantom_distance` (docs/ct.md).
+//! Voxel size: the issue asks for 0.1 mm mean distance at 0.3 mm voxels; one test runs exactly that
+//! (about 5 s in a debug build). The others run at 0.75 mm for speed and scale the tolerance with the
+//! voxel (marching-cubes and partial-volume errors are proportional to it): mean |distance| ≤
+//! 0.1 · 0.75 / 0.3 = 0.25 mm. `cargo run --release -p jawcad-ct --example phantom_distance -- 0.3`
+//! prints the 0.3 mm figures of every variant (docs/ct.md).
 
 use jawcad_core::NoProgress;
 use jawcad_ct::clean::CleanOptions;
@@ -118,4 +118,26 @@ fn ct_air_only_scan_is_a_typed_error() {
     let v = Volume::<i16>::filled([20, 20, 20], [1.0; 3], -1000).unwrap();
     let err = mandible_from_scan(&v, &MandibleOptions::default(), &NoProgress).unwrap_err();
     assert!(matches!(err, CtError::Empty { stage: "threshold", .. }), "{err}");
+}
+
+/// The issue's figure itself: at the paper's 0.3 mm voxels the default chain's raw surface lies
+/// within 0.1 mm (mean |distance|) of the phantom's true mandible. (Measured here 0.093 mm; the
+/// phantom's own partial-volume ramp puts +450 HU 0.22 voxel = 0.066 mm outside its surface, so
+/// most of that is the phantom's bias, not the chain's.)
+#[test]
+fn ct_phantom_at_0_3_mm_voxels_is_within_0_1_mm_of_the_true_mandible() {
+    let ct =
+        jaw_ct(&CtOptions { voxel_mm: [0.3; 3], teeth: Teeth::None, margin_mm: 4.0, ..Default::default() })
+            .unwrap();
+    let sdf = MandibleSdf::new(1.0).unwrap();
+    let opts = MandibleOptions {
+        clean: CleanOptions::none(),
+        segment: jawcad_ct::segment::SegmentOptions { selection: Selection::Largest, ..Default::default() },
+        ..Default::default()
+    };
+    let (res, _) = mandible_from_scan(&ct.volume, &opts, &NoProgress).unwrap();
+    let n = res.mesh.n_vertices() as f64;
+    let mean = res.mesh.positions().iter().map(|p| sdf.distance(p).abs()).sum::<f64>() / n;
+    eprintln!("0.3 mm phantom: {} facets, mean |d| {mean:.4} mm", res.mesh.n_triangles());
+    assert!(mean <= 0.1, "mean |d| {mean:.4} mm > 0.1 mm");
 }
