@@ -368,14 +368,8 @@ pub(crate) fn assemble_with_pattern(
 pub(crate) fn add_penalties(sys: &mut ReducedSystem, map: &DofMap, penalties: &[Penalty]) {
     let storage = sys.storage;
     for p in penalties {
-        let mut cr: Vec<(u32, f64)> = Vec::new();
-        let mut g = p.gap_mm;
-        for &(d, c) in &p.terms {
-            let (idx, coef, u0) = map.terms(d as usize);
-            g -= c * u0;
-            cr.extend(idx.iter().zip(coef).map(|(&r, &k)| (r, c * k)));
-        }
-        cr.sort_unstable_by_key(|t| t.0);
+        let cr = reduced_terms(map, p);
+        let g = p.gap_mm - p.terms.iter().map(|&(d, c)| c * map.terms(d as usize).2).sum::<f64>();
         let k = p.stiffness_n_per_mm;
         for &(rj, cj) in &cr {
             sys.rhs[rj as usize] += k * g * cj;
@@ -390,6 +384,25 @@ pub(crate) fn add_penalties(sys: &mut ReducedSystem, map: &DofMap, penalties: &[
             }
         }
     }
+}
+
+/// The reduced-dof vector `c_r` of a penalty (`c·u` through the constraint map: `Σ c·u = c_r·u_r +
+/// const`), sorted by reduced dof, repeated dofs merged.
+pub(crate) fn reduced_terms(map: &DofMap, p: &Penalty) -> Vec<(u32, f64)> {
+    let mut cr: Vec<(u32, f64)> = Vec::new();
+    for &(d, c) in &p.terms {
+        let (idx, coef, _) = map.terms(d as usize);
+        cr.extend(idx.iter().zip(coef).map(|(&r, &k)| (r, c * k)));
+    }
+    cr.sort_unstable_by_key(|t| t.0);
+    let mut out: Vec<(u32, f64)> = Vec::with_capacity(cr.len());
+    for (r, c) in cr {
+        match out.last_mut() {
+            Some(l) if l.0 == r => l.1 += c,
+            _ => out.push((r, c)),
+        }
+    }
+    out
 }
 
 /// Splits `values` into the slices of the column ranges `bounds`.

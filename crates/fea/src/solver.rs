@@ -436,24 +436,6 @@ impl PenaltySweep {
     }
 }
 
-/// The reduced-dof vector `c_r` of a penalty (`c·u` through the constraint map), sorted by dof.
-fn reduced_terms(map: &DofMap, p: &crate::Penalty) -> Vec<(u32, f64)> {
-    let mut cr: Vec<(u32, f64)> = Vec::new();
-    for &(d, c) in &p.terms {
-        let (idx, coef, _) = map.terms(d as usize);
-        cr.extend(idx.iter().zip(coef).map(|(&r, &k)| (r, c * k)));
-    }
-    cr.sort_unstable_by_key(|t| t.0);
-    let mut out: Vec<(u32, f64)> = Vec::with_capacity(cr.len());
-    for (r, c) in cr {
-        match out.last_mut() {
-            Some(l) if l.0 == r => l.1 += c,
-            _ => out.push((r, c)),
-        }
-    }
-    out
-}
-
 /// Solves `sys` (matrix `A = A₀ + U C Uᵀ`, `A₀` the factorized matrix, the columns of `U` the
 /// reduced vectors of the `delta` penalties and `C` their signed stiffnesses) by the
 /// Sherman–Morrison–Woodbury formula `A⁻¹b = A₀⁻¹b − Z S⁻¹ Uᵀ A₀⁻¹ b`, `Z = A₀⁻¹U`,
@@ -467,7 +449,8 @@ fn low_rank_solve(
 ) -> Result<Option<Vec<f64>>, FeaError> {
     let n = sys.n;
     let m = delta.len();
-    let cols: Vec<Vec<(u32, f64)>> = delta.iter().map(|(_, p)| reduced_terms(map, p)).collect();
+    let cols: Vec<Vec<(u32, f64)>> =
+        delta.iter().map(|(_, p)| crate::assembly::reduced_terms(map, p)).collect();
     // Block solve of [U | b].
     let mut z = Mat::<f64>::zeros(n, m + 1);
     for (j, c) in cols.iter().enumerate() {

@@ -138,6 +138,31 @@ struct CaseTable {
     tris: Vec<[u8; 3]>,
 }
 
+/// LPS position of the iso crossing between padded corner `p` (value `va`) and its neighbour along
+/// `axis` (value `vb`); `axes` are the volume's direction columns times the spacing, `origin` the
+/// LPS position of voxel (0, 0, 0) (padded index 1). Shared by the generic and the fast paths, so
+/// both place every vertex identically.
+#[allow(clippy::too_many_arguments)]
+fn crossing_point(
+    origin: &Point3,
+    axes: &[Vector3; 3],
+    iso: f64,
+    p: [usize; 3],
+    axis: usize,
+    va: f64,
+    vb: f64,
+) -> Point3 {
+    let mut t = (iso - va) / (vb - va);
+    if !t.is_finite() {
+        // A padding (or NaN) sample: half-way, half a voxel beyond the last real sample.
+        t = 0.5;
+    }
+    let t = t.clamp(tol::ISO_EDGE_T_MIN, 1.0 - tol::ISO_EDGE_T_MIN);
+    let mut ijk = [p[0] as f64 - 1.0, p[1] as f64 - 1.0, p[2] as f64 - 1.0];
+    ijk[axis] += t;
+    origin + axes[0] * ijk[0] + axes[1] * ijk[1] + axes[2] * ijk[2]
+}
+
 fn case_table() -> &'static CaseTable {
     static TABLE: OnceLock<CaseTable> = OnceLock::new();
     TABLE.get_or_init(build_case_table)
@@ -377,15 +402,7 @@ impl<F: Fn(usize, usize, usize) -> f64 + Sync> Grid<'_, F> {
     /// Position of the crossing between padded corner `(pi, pj, pk)` with value `va` and its neighbour
     /// along `axis` with value `vb`.
     fn crossing(&self, pi: usize, pj: usize, pk: usize, axis: usize, va: f64, vb: f64) -> Point3 {
-        let mut t = (self.iso - va) / (vb - va);
-        if !t.is_finite() {
-            // A padding (or NaN) sample: half-way, half a voxel beyond the last real sample.
-            t = 0.5;
-        }
-        let t = t.clamp(tol::ISO_EDGE_T_MIN, 1.0 - tol::ISO_EDGE_T_MIN);
-        let mut ijk = [pi as f64 - 1.0, pj as f64 - 1.0, pk as f64 - 1.0];
-        ijk[axis] += t;
-        self.origin + self.axes[0] * ijk[0] + self.axes[1] * ijk[1] + self.axes[2] * ijk[2]
+        crossing_point(&self.origin, &self.axes, self.iso, [pi, pj, pk], axis, va, vb)
     }
 
     /// Vertices on the x and y edges of corner layer `pk` (in raster order, x edges before y edges of
@@ -605,7 +622,7 @@ where
 mod fast {
     use super::{case_table, CaseTable, Inside, IsoOptions};
     use crate::Volume;
-    use jawcad_core::{tol, Point3, Vector3};
+    use jawcad_core::{Point3, Vector3};
     use jawcad_mesh::TriMesh;
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
@@ -746,14 +763,7 @@ mod fast {
                 1 => self.value(pi, pj + 1, pk),
                 _ => self.value(pi, pj, pk + 1),
             };
-            let mut t = (self.iso - va) / (vb - va);
-            if !t.is_finite() {
-                t = 0.5;
-            }
-            let t = t.clamp(tol::ISO_EDGE_T_MIN, 1.0 - tol::ISO_EDGE_T_MIN);
-            let mut ijk = [pi as f64 - 1.0, pj as f64 - 1.0, pk as f64 - 1.0];
-            ijk[axis] += t;
-            self.origin + self.axes[0] * ijk[0] + self.axes[1] * ijk[1] + self.axes[2] * ijk[2]
+            super::crossing_point(&self.origin, &self.axes, self.iso, [pi, pj, pk], axis, va, vb)
         }
 
         /// Classifies padded corner layer `pk` into `l`, clearing what the layer held before. The row
