@@ -132,3 +132,14 @@ pub const MISSING_SLICE_STEP_RATIO: f64 = 1.5;
 /// (0.005 mm at two decimals, 0.5 % of a 1 mm pixel); an offset of 5 % of a pixel is above that and
 /// below anything that shifts a surface visibly.
 pub const GANTRY_TILT_SHIFT_PX: f64 = 0.05;
+
+/// Relative tolerance of the contact friction loop (`jawcad_fea::contact`): a sticking pair whose
+/// spring force is within `μN·(1 + tol)` still sticks, and the slip forces and directions have
+/// settled when they change by less than this fraction. Far above the round-off of a direct solve
+/// (~1e-12 relative) and far below any force difference that matters.
+pub const FRICTION_REL_TOL: f64 = 1e-9;
+
+/// Largest relative residual `‖b − A x‖/‖b‖` of a low-rank (Sherman–Morrison–Woodbury) update of a
+/// Cholesky factorization (`jawcad_fea` contact iterations) for its solution to be accepted; above it
+/// the matrix is refactorized. A full direct solve of the shared design-check model reaches ~6e-11.
+pub const LOW_RANK_RESIDUAL_REL: f64 = 1e-10;

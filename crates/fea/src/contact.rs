@@ -434,10 +434,6 @@ enum PairState {
     Slip,
 }
 
-/// Relative tolerance of the friction loop: a stick force within `μN·(1 + tol)` still sticks, and
-/// the slip forces have settled when they change by less than this fraction.
-const FRICTION_REL_TOL: f64 = 1e-9;
-
 /// Solves `model` with the frictionless contact pairs of `spec` by penalty and active set (see the
 /// module documentation). The model must be supported without the contact (each body held against
 /// rigid-body motion by supports, ties or springs) wherever the active set can become empty; the
@@ -539,7 +535,8 @@ pub fn solve_with_contact(
             let gt = r - c.normal * c.normal.dot(&r);
             let stick_force = c.stiffness_n_per_mm * gt.norm();
             let was_slipping = state[i] == PairState::Slip;
-            if stick_force <= limit * (1.0 + FRICTION_REL_TOL) && !(was_slipping && stick_force > limit) {
+            if stick_force <= limit * (1.0 + tol::FRICTION_REL_TOL) && !(was_slipping && stick_force > limit)
+            {
                 next.push(PairState::Stick);
             } else {
                 next.push(PairState::Slip);
@@ -549,8 +546,8 @@ pub fn solve_with_contact(
         }
         let forces_settled = (0..cands.len()).filter(|&i| next[i] == PairState::Slip).all(|i| {
             let ((f0, d0), (f1, d1)) = (slip[i], next_slip[i]);
-            (f1 - f0).abs() <= FRICTION_REL_TOL * f1.max(f64::MIN_POSITIVE)
-                && (d1 - d0).norm() <= FRICTION_REL_TOL
+            (f1 - f0).abs() <= tol::FRICTION_REL_TOL * f1.max(f64::MIN_POSITIVE)
+                && (d1 - d0).norm() <= tol::FRICTION_REL_TOL
         });
         if next == state && forces_settled {
             converged = true;

@@ -27,7 +27,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Mat, Par, Side};
-use jawcad_core::tol::{CHOLESKY_PIVOT_REL, SOLVER_REL_TOL};
+use jawcad_core::tol::{CHOLESKY_PIVOT_REL, LOW_RANK_RESIDUAL_REL, SOLVER_REL_TOL};
 use jawcad_core::{Progress, Vector3};
 use rayon::prelude::*;
 
@@ -295,10 +295,6 @@ pub(crate) struct PenaltySweep {
 /// dofs are held in memory: 128 × 732 k dofs is 750 MB).
 const LOW_RANK_MAX: usize = 128;
 
-/// A low-rank solve is accepted when its relative residual (after one step of iterative
-/// refinement) is at most this; otherwise the matrix is refactorized.
-const LOW_RANK_RESIDUAL: f64 = 1e-10;
-
 impl PenaltySweep {
     /// Prepares the sweep for `model` (its own penalties always on) and `candidates`; `None` when
     /// `opts` resolves to the iterative solver, which has no factorization to reuse.
@@ -440,7 +436,7 @@ impl PenaltySweep {
 /// reduced vectors of the `delta` penalties and `C` their signed stiffnesses) by the
 /// Sherman–Morrison–Woodbury formula `A⁻¹b = A₀⁻¹b − Z S⁻¹ Uᵀ A₀⁻¹ b`, `Z = A₀⁻¹U`,
 /// `S = C⁻¹ + Uᵀ Z`, with one step of iterative refinement. `None` when `S` is singular or the
-/// residual stays above [`LOW_RANK_RESIDUAL`] (the caller refactorizes).
+/// residual stays above [`LOW_RANK_RESIDUAL_REL`] (the caller refactorizes).
 fn low_rank_solve(
     f: &CholFactor,
     map: &DofMap,
@@ -505,14 +501,15 @@ fn low_rank_solve(
         r
     };
     let r = residual(&x);
-    if norm2(&r) / den > LOW_RANK_RESIDUAL * 1e-2 {
+    // Refine unless already a hundredfold below the acceptance bound.
+    if norm2(&r) / den > LOW_RANK_RESIDUAL_REL * 1e-2 {
         // One step of iterative refinement.
         let mut dx = f.solve(&r)?;
         if correct(&mut dx, &z).is_none() {
             return Ok(None);
         }
         x.iter_mut().zip(&dx).for_each(|(a, b)| *a += b);
-        if norm2(&residual(&x)) / den > LOW_RANK_RESIDUAL {
+        if norm2(&residual(&x)) / den > LOW_RANK_RESIDUAL_REL {
             return Ok(None);
         }
     }
