@@ -544,6 +544,9 @@ fn reduced_nodes(map: &DofMap) -> Vec<u32> {
     map.reduced_to_global().iter().map(|&d| d / 3).collect()
 }
 
+/// Serialises the calls into METIS (see [`nested_dissection`]).
+static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Nested-dissection ordering of the reduced dofs from METIS on the node graph. Reduced dofs of
 /// one node are consecutive (free dofs are numbered in global order), and stay together.
 fn nested_dissection(sys: &ReducedSystem, node_of: &[u32]) -> Result<Vec<u32>, FeaError> {
@@ -628,6 +631,12 @@ fn nested_dissection(sys: &ReducedSystem, node_of: &[u32]) -> Result<Vec<u32>, F
     // A fixed seed: METIS is then deterministic for a given graph.
     options[metis_sys::moptions_et_METIS_OPTION_SEED as usize] = 7;
     options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
+    // METIS draws from GKlib's process-wide random state (a static Mersenne Twister, seeded at
+    // the start of each call), so two orderings computed at once would interleave their draws and
+    // give schedule-dependent permutations. One call at a time keeps the ordering, hence the
+    // factor and the displacements, bitwise reproducible (a poisoned lock only means another
+    // call panicked; the state is reseeded anyway).
+    let _metis = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     // SAFETY: xadj has nv+1 entries, adjncy xadj[nv] entries all in 0..nv (built above from
     // vertex indices), no self loops (u < v), symmetric; vwgt, perm and iperm have nv entries;
     // options has METIS_NOPTIONS entries. METIS reads the graph and writes only perm and iperm.

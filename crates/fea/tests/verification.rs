@@ -512,3 +512,39 @@ fn solvers_orderings_and_thread_counts_agree() {
     assert!(json.contains("safety_factor"));
     assert!(serde_json::to_string(&nd.report).unwrap().contains("nnz_l"));
 }
+
+/// Orderings computed at the same time on several threads give the same factor and displacements
+/// as one computed alone: METIS keeps its random state in process-wide statics, so the solver
+/// must not call it from two threads at once (a race that once made CI flaky).
+#[test]
+fn concurrent_solves_are_bitwise_identical() {
+    let mesh = box_mesh(
+        Point3::origin(),
+        [30.0, 6.0, 6.0],
+        &GridOptions { divisions: [12, 3, 3], order: TetOrder::Linear },
+    )
+    .unwrap();
+    let mut model = one_body(mesh, Material::ti6al7nb());
+    for i in 0..model.mesh.num_nodes() as u32 {
+        if model.mesh.nodes()[i as usize].x < 1e-9 {
+            model.fix_node(i);
+        }
+    }
+    let end = select_faces(&model.mesh, &boundary_faces(&model.mesh), |q| (q.x - 30.0).abs() < 1e-9);
+    model.forces = traction_loads(&model.mesh, &end, |_, _| Vector3::new(0.0, 0.5, -1.0));
+    let opts = SolveOptions { solver: SolverKind::Cholesky, ..Default::default() };
+    let alone = solve(&model, &opts, &NoProgress).unwrap().displacement_mm;
+    let together: Vec<Vec<Vec<Vector3>>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..4)
+            .map(|_| {
+                s.spawn(|| {
+                    (0..6).map(|_| solve(&model, &opts, &NoProgress).unwrap().displacement_mm).collect()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for run in together.iter().flatten() {
+        assert_eq!(run, &alone, "a solve run beside others differs from one run alone");
+    }
+}
