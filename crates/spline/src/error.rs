@@ -94,4 +94,13 @@ pub enum SplineError {
         /// The pivot found there.
         pivot: f64,
     },
+    /// A NURBS curve or surface whose parts do not fit together (knot count, order, weights).
+    #[error("invalid NURBS: {0}")]
+    InvalidNurbs(String),
+    /// A boundary representation (faces, edges, loops) that is not a closed, consistent shell.
+    #[error("invalid B-rep: {0}")]
+    InvalidBrep(String),
+    /// A fit that cannot be made (too few points for the unknowns, singular system).
+    #[error("fit failed: {0}")]
+    FitFailed(String),
 }

@@ -41,12 +41,14 @@ pub mod csaps;
 mod error;
 mod input;
 pub mod interp;
+pub mod nurbs;
 pub mod polyline;
 pub mod pp;
 
 pub use crate::csaps::{csaps, CsapsOptions, CsapsWorkspace, SmoothScale, SmoothingSpline};
 pub use error::SplineError;
 pub use interp::cubic_spline;
+pub use nurbs::{NurbsCurve, NurbsSurface};
 pub use polyline::{
     interpolate_polyline, interpolate_polyline_with, resample_polyline, smooth_polyline, InterpolateOptions,
     Parametrisation, Resample, SmoothOptions, SmoothedPolyline,

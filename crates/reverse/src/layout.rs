@@ -1,0 +1,1 @@
+//! Quad layout of a closed triangle mesh (to be written).

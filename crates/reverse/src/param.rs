@@ -1,0 +1,1 @@
+//! Parametrisation of quad regions onto the unit square (to be written).
