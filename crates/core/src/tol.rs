@@ -143,3 +143,36 @@ pub const FRICTION_REL_TOL: f64 = 1e-9;
 /// Cholesky factorization (`jawcad_fea` contact iterations) for its solution to be accepted; above it
 /// the matrix is refactorized. A full direct solve of the shared design-check model reaches ~6e-11.
 pub const LOW_RANK_RESIDUAL_REL: f64 = 1e-10;
+
+/// Default sewing tolerance (mm) of `jawcad_spline::cad::sew_patches`: the largest distance between
+/// corresponding control points of two patch boundaries (and between two patch corners) for them to
+/// count as one edge (one vertex). Neighbouring patches of a fitted network share their boundary
+/// control points by construction, so they agree to round-off (~1e-14 mm at 100 mm coordinates);
+/// 1e-6 mm is far above that and four orders below the 0.01 mm gap bar. The STEP and IGES
+/// writers declare the same value as the model's uncertainty, so CAD readers see the edges as shared.
+pub const SEW_TOL_MM: f64 = 1e-6;
+
+/// Largest difference of normalised knots (parameter range mapped to [0, 1]) and of normalised
+/// weights (divided by the largest weight) between two boundary curves for them to count as the same
+/// edge. Copies of one knot vector through an affine map differ by ~1e-16; 1e-9 is far above that and
+/// far below any real difference between two knot layouts.
+pub const SEW_PARAM_REL: f64 = 1e-9;
+
+/// Smallest |signed volume| of a sewn shell relative to the cube of its bounding-box diagonal for its
+/// orientation (outward or inward) to be trusted. A closed shell that encloses less is flat or
+/// folded onto itself; the quadrature's round-off is ~1e-15 relative.
+pub const SHELL_VOLUME_REL: f64 = 1e-9;
+
+/// Floor of the clipped cotangent weights of the harmonic maps of jawcad-reverse's quad layout and
+/// parametrisation (layout helper). Any positive floor makes every weight positive, so Tutte's and
+/// Floater's theorems apply and the map onto a convex domain is one-to-one; 1e-3 is the weight of an
+/// edge whose two opposite angles are about 89.97°, small against the weights of well-shaped
+/// triangles (≈ 0.5–1) and large enough to keep the Laplacian far from singular.
+pub const HARMONIC_WEIGHT_FLOOR: f64 = 1e-3;
+
+/// Largest jump of a piecewise cubic at a break, relative to the largest absolute coefficient value
+/// of its pieces (mm), for its exact conversion to a NURBS curve (nurbs helper,
+/// `NurbsCurve::from_piecewise_cubic`): a B-spline of degree 3 with triple knots is continuous, so a
+/// pp with a real jump cannot be converted. The fits of the crate (interpolation, csaps) are C² and
+/// leave jumps of ~1e-15 relative round-off; 1e-9 is far above that and far below any real step.
+pub const PP_CONTINUITY_REL: f64 = 1e-9;

@@ -56,3 +56,20 @@ pub struct QuadParam {
     /// vertices appear in every quad that holds them).
     pub quads: Vec<Vec<(u32, [f64; 2])>>,
 }
+
+/// `(u, v)` of the point at edge parameter `t ∈ [0, 1]` (measured in the edge's own direction) on
+/// side `side` of a quad, `reversed` being that side's flag in [`LayoutQuad::sides`].
+pub fn side_uv(side: usize, reversed: bool, t: f64) -> [f64; 2] {
+    let s = if reversed { 1.0 - t } else { t };
+    match side {
+        0 => [s, 0.0],
+        1 => [1.0, s],
+        2 => [1.0 - s, 1.0],
+        _ => [0.0, 1.0 - s],
+    }
+}
+
+/// `(u, v)` of corner `k` of a quad.
+pub fn corner_uv(k: usize) -> [f64; 2] {
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]][k % 4]
+}

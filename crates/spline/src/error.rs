@@ -103,4 +103,9 @@ pub enum SplineError {
     /// A fit that cannot be made (too few points for the unknowns, singular system).
     #[error("fit failed: {0}")]
     FitFailed(String),
+    // cad helper
+    /// A CAD export request that cannot be written (a malformed time stamp, an empty body name, a
+    /// tolerance that is not positive).
+    #[error("CAD export: {0}")]
+    CadExport(String),
 }

@@ -54,3 +54,14 @@ pub use polyline::{
     Parametrisation, Resample, SmoothOptions, SmoothedPolyline,
 };
 pub use pp::{Derivative, PiecewiseCubic};
+// cad helper
+pub mod cad;
+pub use cad::{
+    sew_patches, write_iges, write_step, Body, IgesOptions, OrientationPolicy, SewOptions, SewReport, Shell,
+    StepOptions, StepSchema,
+};
+// nurbs helper
+pub use nurbs::{
+    fit_curve, fit_surface, thin_plate_energy, CurveFitOptions, CurveParametrisation, FitReport,
+    SurfaceDirection, SurfaceFitOptions,
+};

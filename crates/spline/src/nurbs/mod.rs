@@ -9,8 +9,36 @@
 //! polynomial B-spline); knot vectors clamped or not, non-decreasing, of length `n + p + 1`. A surface's
 //! control net is stored row-major with `u` as the slow index: point `(i, j)` (i along u, j along v) is
 //! `control[i * count_v + j]`.
+//!
+//! Operations (one file each, method cited there):
+//! - evaluation (`eval.rs`): [`NurbsCurve::point`], [`NurbsCurve::derivatives`],
+//!   [`NurbsSurface::point`], [`NurbsSurface::derivatives`], [`NurbsSurface::normal`],
+//!   [`NurbsSurface::boundary_curve`] (quad convention: sides 0–3 counter-clockwise in `(u, v)`),
+//!   [`NurbsSurface::iso_curve_u`] / [`NurbsSurface::iso_curve_v`];
+//! - knot operations ([`knots`]): insertion, refinement, Bézier decomposition, degree elevation,
+//!   clamping;
+//! - conversion of the plate designer's pp cubics (`convert.rs`): [`NurbsCurve::from_piecewise_cubic`];
+//! - fairness ([`fair`]): the thin-plate energy matrix [`thin_plate_energy`];
+//! - least-squares fitting ([`fit`]): [`fit_curve`], [`fit_surface`];
+//! - point inversion ([`project`]): `project_point` / `closest_point` of curves and surfaces;
+//! - reversal, u/v swap and rigid or affine motions (`transform.rs`).
 
 pub mod basis;
+mod convert;
+mod eval;
+pub mod fair;
+pub mod fit;
+pub mod knots;
+pub mod project;
+mod transform;
+
+pub use fair::{curve_bending_energy, surface_thin_plate_energy, thin_plate_energy};
+pub use fit::{
+    curve_parameters, fit_curve, fit_surface, CurveFitOptions, CurveParametrisation, FitReport,
+    SurfaceFitOptions,
+};
+pub use knots::SurfaceDirection;
+pub use project::{CurveProjection, SurfaceProjection};
 
 use crate::SplineError;
 use jawcad_core::Point3;
@@ -21,6 +49,9 @@ fn check_knots(what: &str, knots: &[f64], degree: usize, count: usize) -> Result
     let bad = |msg: String| Err(SplineError::InvalidNurbs(format!("{what}: {msg}")));
     if degree == 0 {
         return bad("degree must be at least 1".into());
+    }
+    if degree > basis::MAX_DEGREE {
+        return bad(format!("degree {degree} is above the supported maximum {}", basis::MAX_DEGREE));
     }
     if count < degree + 1 {
         return bad(format!("{count} control points are too few for degree {degree} (need {})", degree + 1));
