@@ -23,6 +23,7 @@ mod cmd_ct;
 mod cmd_design_check;
 mod cmd_fea;
 mod cmd_mesh;
+mod cmd_nurbs;
 mod cmd_phantom;
 mod cmd_plate;
 mod cmd_render;
@@ -69,6 +70,9 @@ enum Command {
     /// CT → bone model (the mandible paper): `ct mandible SCAN -o mandible.stl`, and one subcommand per stage.
     #[command(subcommand)]
     Ct(cmd_ct::CtCommand),
+    /// NURBS reconstruction (the mandible paper, part 2): `nurbs fit MESH --step out.step --iges out.igs`.
+    #[command(subcommand)]
+    Nurbs(cmd_nurbs::NurbsCommand),
     /// The main job on the built-in phantom: generate a mandible, design a 10-hole plate on it from the
     /// shipped case file, write the plate, its report and its gap map, and print the plate's check.
     Demo(cmd_phantom::DemoArgs),
@@ -111,6 +115,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fea(c) => cmd_fea::run(c, &ctx),
         Command::Render(a) => cmd_render::run(a, &ctx),
         Command::Ct(c) => cmd_ct::run(c, &ctx),
+        Command::Nurbs(c) => cmd_nurbs::run(c, &ctx),
         Command::Demo(a) => cmd_phantom::demo(a, &ctx),
     }
 }

@@ -3,13 +3,14 @@
 //! 4.3 %: prints the median and minimum time of several runs and the report.
 //!
 //! ```text
-//! cargo run --release -p jawcad-mesh --example bench_decimate_jaw -- DIR [RUNS] [--hausdorff] [--check] [--threads N]
+//! cargo run --release -p jawcad-mesh --example bench_decimate_jaw -- DIR [RUNS] [--hausdorff] [--check] [--threads N] [--out FILE.stl]
 //! ```
 //! `DIR` holds `jaw_mesh_v.f32` and `jaw_mesh_f.u32` (raw little-endian arrays, made by
 //! `PEERS_WORK=/work/peers-work python ../shared/peers/export_inputs.py jaw_mesh`). With
 //! `--hausdorff` the symmetric Hausdorff distance to the input is printed (vertices and 0.5 mm face
 //! samples in both directions, as `jawcad mesh distance --face-spacing 0.5`); with `--check` the
-//! topology of input and output (closed, manifold, oriented, genus). Set
+//! topology of input and output (closed, manifold, oriented, genus); with `--out` the output is
+//! written as binary STL (`f32`), e.g. for `jawcad mesh distance`. Set
 //! `JAWCAD_DECIMATE_TIMING=1` to print the time of each phase. The CPU time (all threads) is
 //! printed too: on a machine shared with other work it is the steadier figure.
 
@@ -44,7 +45,9 @@ fn cpu_seconds() -> f64 {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(dir) = args.first() else {
-        eprintln!("usage: bench_decimate_jaw DIR [RUNS] [--hausdorff] [--check] [--threads N]");
+        eprintln!(
+            "usage: bench_decimate_jaw DIR [RUNS] [--hausdorff] [--check] [--threads N] [--out FILE.stl]"
+        );
         std::process::exit(2);
     };
     let runs: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
@@ -130,6 +133,30 @@ fn main() {
         }
     }
     println!("  output hash {h:016x}");
+    if let Some(i) = args.iter().position(|a| a == "--out") {
+        let Some(path) = args.get(i + 1) else {
+            eprintln!("bench_decimate_jaw: --out needs a file name");
+            std::process::exit(2);
+        };
+        // Binary STL: 80-byte header, triangle count, then per triangle the normal, the three
+        // corners (f32) and a zero attribute word.
+        let mut b = Vec::with_capacity(84 + 50 * out.n_triangles());
+        b.extend_from_slice(&[b' '; 80]);
+        b.extend_from_slice(&(out.n_triangles() as u32).to_le_bytes());
+        for t in 0..out.n_triangles() {
+            let [p, q, r] = out.triangle(t);
+            let n = (q - p).cross(&(r - p));
+            let n = if n.norm() > 0.0 { n.normalize() } else { n };
+            for c in [n.x, n.y, n.z, p.x, p.y, p.z, q.x, q.y, q.z, r.x, r.y, r.z] {
+                b.extend_from_slice(&(c as f32).to_le_bytes());
+            }
+            b.extend_from_slice(&[0, 0]);
+        }
+        if let Err(e) = std::fs::write(path, &b) {
+            eprintln!("bench_decimate_jaw: cannot write {path}: {e}");
+            std::process::exit(1);
+        }
+    }
     if args.iter().any(|a| a == "--check") {
         let copts =
             CheckOptions { self_intersections: SelfIntersectionMode::Skip, ..CheckOptions::default() };

@@ -25,13 +25,25 @@
 //! are then made in the 5³ cells of the grid shifted by half a region (in parallel, each cell in
 //! cost order and under the same rule), and the few left touching two shifted cells serially in
 //! global cost order. So the output does not depend on the number of threads (checked by a
-//! test), and the target count is met exactly when it is reachable. The set-up (spatial
-//! renumbering by parallel counting sorts, incidence, classification and quadrics in one pass over
-//! the fans) is parallel too, each step with a result independent of the split. The collapse
-//! checks compare squared lengths, so they take no square roots.
+//! test), and the target count is met exactly when it is reachable.
+//!
+//! A pass that cannot reach the target (it has at least as many triangles to remove as there
+//! are movable vertices, and a collapse removes at most two triangles while using up two of them
+//! for the pass) needs no budgets. Such a pass is "fused": each region ranks a block just before
+//! visiting it, while the block's data is in cache, which gives the same costs as ranking at the
+//! start of the pass (a cost depends only on the edge's two ends, and an edge with an end already
+//! collapsed in the pass is skipped either way); edges to another region are costed after the
+//! regions have run (their far end may change meanwhile).
+//! Its rank cut is estimated from a fixed sample of the vertices (one run of 64 in every 1024)
+//! instead of the exact histogram; passes near the target keep the exact cut and the budgets.
+//! For ranking, the cost at the optimum is evaluated in homogeneous coordinates (one division).
+//!
+//! The set-up (spatial renumbering by parallel counting sorts, incidence, classification and
+//! quadrics in one pass over the fans) is parallel too, each step with a result independent of
+//! the split. The collapse checks compare squared lengths, so they take no square roots.
 //!
 //! Profiling: with the environment variable `JAWCAD_DECIMATE_TIMING` set, the time of each phase
-//! and every pass's figures are printed to stderr.
+//! (wall and CPU of all threads) and every pass's figures are printed to stderr.
 //!
 //! Guarantees, for every collapse: the link condition holds (Dey et al. 1999; the common
 //! neighbours of the two endpoints are exactly the vertices opposite the edge), no opposite vertex
@@ -252,6 +264,15 @@ impl Quadric {
     /// The minimiser of the quadric when its 3×3 block is well conditioned.
     #[inline]
     fn optimum(&self) -> Option<[f64; 3]> {
+        let (pn, det) = self.optimum_homogeneous()?;
+        let inv = 1.0 / det;
+        Some([pn[0] * inv, pn[1] * inv, pn[2] * inv])
+    }
+
+    /// The minimiser `pn / det` of the quadric as `(pn, det)` when its 3×3 block is well
+    /// conditioned (no division).
+    #[inline(always)]
+    fn optimum_homogeneous(&self) -> Option<([f64; 3], f64)> {
         let m = &self.m;
         let (a00, a01, a02, a11, a12, a22) = (m[0], m[1], m[2], m[4], m[5], m[7]);
         let c00 = a11 * a22 - a12 * a12;
@@ -269,12 +290,21 @@ impl Quadric {
         let c12 = a01 * a02 - a00 * a12;
         let c22 = a00 * a11 - a01 * a01;
         let (b0, b1, b2) = (-m[3], -m[6], -m[8]);
-        let inv = 1.0 / det;
-        Some([
-            (c00 * b0 + c01 * b1 + c02 * b2) * inv,
-            (c01 * b0 + c11 * b1 + c12 * b2) * inv,
-            (c02 * b0 + c12 * b1 + c22 * b2) * inv,
-        ])
+        Some((
+            [c00 * b0 + c01 * b1 + c02 * b2, c01 * b0 + c11 * b1 + c12 * b2, c02 * b0 + c12 * b1 + c22 * b2],
+            det,
+        ))
+    }
+
+    /// `det² · q(pn / det)`: the quadric at a point given in homogeneous coordinates.
+    #[inline(always)]
+    fn eval_homogeneous(&self, pn: [f64; 3], det: f64) -> f64 {
+        let m = &self.m;
+        let [x, y, z] = pn;
+        x * (m[0] * x + 2.0 * (m[1] * y + m[2] * z + m[3] * det))
+            + y * (m[4] * y + 2.0 * (m[5] * z + m[6] * det))
+            + z * (m[7] * z + 2.0 * m[8] * det)
+            + m[9] * det * det
     }
 }
 
@@ -374,7 +404,7 @@ impl Incidence {
             self.off[i + 1] += self.off[i];
         }
         let total = self.off[n] as usize;
-        self.fan.resize(total, [0, 0]);
+        grow_zeroed(&mut self.fan, total);
         self.cursor.copy_from_slice(&self.off[..n]);
         let off = &self.off;
         let mut fan_rest = self.fan.as_mut_slice();
@@ -438,12 +468,24 @@ impl Incidence {
                 }
             },
         );
+        // Prefix sums of the row lengths: each chunk's base is the sum of the earlier buffers'
+        // lengths, then the chunks run in parallel.
         next.off[0] = 0;
-        for i in 0..n {
-            next.off[i + 1] += next.off[i];
+        let mut bases = Vec::with_capacity(scratch.len());
+        let mut run = 0u32;
+        for buf in scratch.iter() {
+            bases.push(run);
+            run += buf.len() as u32;
         }
+        next.off[1..].par_chunks_mut(ADVANCE_CHUNK).zip(bases.par_iter()).for_each(|(cnt, &base)| {
+            let mut acc = base;
+            for c in cnt.iter_mut() {
+                acc += *c;
+                *c = acc;
+            }
+        });
         let total = next.off[n] as usize;
-        next.fan.resize(total, [0, 0]);
+        grow_zeroed(&mut next.fan, total);
         let mut fan_rest = next.fan.as_mut_slice();
         let mut chunks = Vec::with_capacity(scratch.len());
         for buf in scratch.iter() {
@@ -477,6 +519,17 @@ impl Incidence {
     }
 }
 
+/// Sets the length of `fan` to `len`: truncates, or replaces it by a new zeroed vector (zeroed
+/// pages come from the allocator without a serial fill; the parallel writes that follow touch
+/// them first).
+fn grow_zeroed(fan: &mut Vec<[u32; 2]>, len: usize) {
+    if len <= fan.len() {
+        fan.truncate(len);
+    } else {
+        *fan = vec![[0, 0]; len];
+    }
+}
+
 /// Classifies vertex `v`: flags and valence (number of distinct neighbours), from its fan.
 fn classify(v: u32, inc: &Incidence) -> (u8, u32) {
     let fan = inc.of(v);
@@ -486,18 +539,14 @@ fn classify(v: u32, inc: &Incidence) -> (u8, u32) {
     if fan.len() > MAX_FAN {
         return (LOCKED, 0);
     }
-    let mut buf = [(0u32, 0u32); MAX_FAN];
-    for (i, &[x, y]) in fan.iter().enumerate() {
-        if x == v || y == v || x == y {
-            return (LOCKED, 0);
-        }
-        buf[i] = (x, y);
+    if fan.iter().any(|&[x, y]| x == v || y == v || x == y) {
+        return (LOCKED, 0);
     }
-    let np = &buf[..fan.len()];
+    let np = fan;
     // Manifold: no two triangles share a `next` (or a `prev`).
     for i in 0..np.len() {
         for j in 0..i {
-            if np[i].0 == np[j].0 || np[i].1 == np[j].1 {
+            if np[i][0] == np[j][0] || np[i][1] == np[j][1] {
                 return (LOCKED, 0);
             }
         }
@@ -505,14 +554,14 @@ fn classify(v: u32, inc: &Incidence) -> (u8, u32) {
     // Walk the fan: from (v, n, p) go to the triangle whose `next` is p. An open fan starts at
     // the triangle without predecessor (no triangle's `prev` is its `next`).
     let k = np.len();
-    let start = (0..k).find(|&i| !np.iter().any(|q| q.1 == np[i].0));
+    let start = (0..k).find(|&i| !np.iter().any(|q| q[1] == np[i][0]));
     let boundary = start.is_some();
     let s0 = start.unwrap_or(0);
     let mut cur = s0;
     let mut steps = 1;
     loop {
-        let p = np[cur].1;
-        match np.iter().position(|q| q.0 == p) {
+        let p = np[cur][1];
+        match np.iter().position(|q| q[0] == p) {
             None if boundary => break,
             Some(nx) if nx == s0 && !boundary => break,
             Some(nx) if nx != s0 => {
@@ -600,27 +649,22 @@ impl State {
         q.store_atomic(&self.quad[v as usize]);
     }
 
-    /// Position and cost (mean squared plane distance, mm²) of collapsing edge `a`–`b`.
+    /// The position of the vertex that collapsing edge `a`–`b` makes (see [`place_of`]).
     #[inline]
-    fn plan(&self, a: u32, b: u32) -> ([f64; 3], f64) {
+    fn place(&self, a: u32, b: u32) -> [f64; 3] {
         let (fa, fb) = (self.flags(a), self.flags(b));
-        plan_of(
-            &self.quad(a),
-            self.pos(a),
-            fa & BOUNDARY != 0,
-            &self.quad(b),
-            self.pos(b),
-            fb & BOUNDARY != 0,
-        )
+        let (pa, pb) = (self.pos(a), self.pos(b));
+        place_of(&self.quad(a).sum(&self.quad(b)), pa, fa & BOUNDARY != 0, pb, fb & BOUNDARY != 0)
     }
 }
 
-/// Position and cost (mean squared plane distance, mm²) of collapsing an edge whose ends have
-/// quadrics `qa`, `qb`, positions `pa`, `pb` and boundary flags `ba`, `bb`.
+/// The position of the vertex made by collapsing an edge with summed quadric `q`, whose ends
+/// have positions `pa`, `pb` and boundary flags `ba`, `bb`: a boundary end when only one end is
+/// on the boundary, else the quadric's minimiser when it is well conditioned and within the
+/// edge's length of its midpoint, else the minimiser along the edge.
 #[inline]
-fn plan_of(qa: &Quadric, pa: [f64; 3], ba: bool, qb: &Quadric, pb: [f64; 3], bb: bool) -> ([f64; 3], f64) {
-    let q = qa.sum(qb);
-    let p = if ba && !bb {
+fn place_of(q: &Quadric, pa: [f64; 3], ba: bool, pb: [f64; 3], bb: bool) -> [f64; 3] {
+    if ba && !bb {
         pa
     } else if bb && !ba {
         pb
@@ -630,23 +674,50 @@ fn plan_of(qa: &Quadric, pa: [f64; 3], ba: bool, qb: &Quadric, pb: [f64; 3], bb:
         let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2])];
         match q.optimum() {
             Some(o) if dot(sub(o, mid), sub(o, mid)) <= l2 => o,
-            _ => {
-                // Minimise q(pa + t d) over t in [0, 1]: a quadratic in t.
-                let m = &q.m;
-                let ad = [
-                    m[0] * d[0] + m[1] * d[1] + m[2] * d[2],
-                    m[1] * d[0] + m[4] * d[1] + m[5] * d[2],
-                    m[2] * d[0] + m[5] * d[1] + m[7] * d[2],
-                ];
-                let dad = dot(d, ad);
-                let g = dot(ad, pa) + m[3] * d[0] + m[6] * d[1] + m[8] * d[2];
-                let t = if dad > 0.0 { (-g / dad).clamp(0.0, 1.0) } else { 0.5 };
-                [pa[0] + t * d[0], pa[1] + t * d[1], pa[2] + t * d[2]]
-            }
+            _ => along_edge(q, pa, d),
         }
-    };
-    let cost = q.eval(p).max(0.0) / q.w.max(f64::MIN_POSITIVE);
-    (p, cost)
+    }
+}
+
+/// The minimiser of `q(pa + t d)` over `t` in [0, 1] (a quadratic in `t`).
+#[inline]
+fn along_edge(q: &Quadric, pa: [f64; 3], d: [f64; 3]) -> [f64; 3] {
+    let m = &q.m;
+    let ad = [
+        m[0] * d[0] + m[1] * d[1] + m[2] * d[2],
+        m[1] * d[0] + m[4] * d[1] + m[5] * d[2],
+        m[2] * d[0] + m[5] * d[1] + m[7] * d[2],
+    ];
+    let dad = dot(d, ad);
+    let g = dot(ad, pa) + m[3] * d[0] + m[6] * d[1] + m[8] * d[2];
+    let t = if dad > 0.0 { (-g / dad).clamp(0.0, 1.0) } else { 0.5 };
+    [pa[0] + t * d[0], pa[1] + t * d[1], pa[2] + t * d[2]]
+}
+
+/// The cost (mean squared plane distance, mm²: `q(p) / w` for the summed quadric `q` of weight
+/// `w`) of collapsing an edge whose ends have quadrics `qa`, `qb`, positions `pa`, `pb` and
+/// boundary flags `ba`, `bb` to the point `p` of [`place_of`]. At the optimum it is evaluated in
+/// homogeneous coordinates (`det · p`), which takes one division instead of two (equal up to
+/// round-off).
+#[inline(always)]
+fn cost_of(qa: &Quadric, pa: [f64; 3], ba: bool, qb: &Quadric, pb: [f64; 3], bb: bool) -> f64 {
+    let q = qa.sum(qb);
+    let w = q.w.max(f64::MIN_POSITIVE);
+    if ba != bb {
+        return q.eval(if ba { pa } else { pb }).max(0.0) / w;
+    }
+    let d = sub(pb, pa);
+    let l2 = dot(d, d);
+    if let Some((pn, det)) = q.optimum_homogeneous() {
+        // |p − mid|² ≤ |d|², times det².
+        let h = 0.5 * det;
+        let dm = [pn[0] - h * (pa[0] + pb[0]), pn[1] - h * (pa[1] + pb[1]), pn[2] - h * (pa[2] + pb[2])];
+        let det2 = det * det;
+        if dot(dm, dm) <= l2 * det2 {
+            return q.eval_homogeneous(pn, det).max(0.0) / (det2 * w).max(f64::MIN_POSITIVE);
+        }
+    }
+    q.eval(along_edge(&q, pa, d)).max(0.0) / w
 }
 
 /// Which collapses a greedy run may make: every vertex read or written must lie inside.
@@ -685,9 +756,57 @@ struct GreedyOut {
     deferred: Vec<u64>,
 }
 
-/// Greedy collapses over `keys` (in order; see [`make_key`]).
-/// `region`: only collapses entirely inside that region (by vertex index range) are made, the others are
-/// deferred; `need`: stop once this many triangles are removed.
+/// A greedy run: fed candidate keys in visiting order, it collapses what it can.
+struct Greedy {
+    out: GreedyOut,
+    scratch: Scratch,
+}
+
+impl Greedy {
+    fn new() -> Self {
+        Greedy { out: GreedyOut::default(), scratch: Scratch { ring: [(0, 0); MAX_FAN] } }
+    }
+
+    /// Greedy collapses over `keys` (in order; see [`make_key`]). `region`: only collapses
+    /// entirely inside that region are made, the others are deferred; `need`: stop once this many
+    /// triangles are removed (in this run, over all its calls). Returns false once `need` is met.
+    fn visit(
+        &mut self,
+        st: &State,
+        inc: &Incidence,
+        keys: &[u64],
+        region: Region<'_>,
+        need: usize,
+        cos_min: f64,
+    ) -> bool {
+        let out = &mut self.out;
+        for &key in keys {
+            if out.removed >= need {
+                return false;
+            }
+            let cbits = key_cost(key);
+            let a = key_vertex(key);
+            let b = inc.of(a)[key_index(key)][0];
+            if st.locked_in_pass(a) || st.locked_in_pass(b) {
+                continue;
+            }
+            match try_collapse(st, inc, (a, b), cos_min, region, need - out.removed, &mut self.scratch) {
+                Ok(nopp) => {
+                    out.merges.push((a, b));
+                    out.removed += nopp;
+                    out.max_cost = out.max_cost.max(f32::from_bits(cbits) as f64);
+                }
+                Err(Reject::Flip) => out.rejected_flip += 1,
+                Err(Reject::Topology) => out.rejected_topology += 1,
+                Err(Reject::Budget) => {}
+                Err(Reject::Seam) => out.deferred.push(key),
+            }
+        }
+        out.removed < need
+    }
+}
+
+/// Greedy collapses over `keys` (see [`Greedy::visit`]).
 fn greedy(
     st: &State,
     inc: &Incidence,
@@ -696,38 +815,207 @@ fn greedy(
     need: usize,
     cos_min: f64,
 ) -> GreedyOut {
-    let mut out = GreedyOut::default();
-    let mut scratch = Scratch { ring: [(0, 0); MAX_FAN] };
-    for &key in keys {
-        if out.removed >= need {
-            break;
-        }
-        let cbits = key_cost(key);
-        let a = key_vertex(key);
-        let b = inc.of(a)[key_index(key)][0];
-        if st.locked_in_pass(a) || st.locked_in_pass(b) {
+    let mut g = Greedy::new();
+    g.visit(st, inc, keys, region, need, cos_min);
+    g.out
+}
+
+/// Whether the edge from `a` (flags `fa`, fan `fan`) to its neighbour `x` (flags `fx`) is a
+/// candidate taken from `a`: every undirected edge once (from its smaller end, or for a boundary
+/// edge from the end whose fan has it), none at a locked vertex.
+#[inline]
+fn edge_ok(policy: BoundaryPolicy, a: u32, fa: u8, fan: &[[u32; 2]], x: u32, fx: u8) -> bool {
+    if (fa | fx) & LOCKED != 0 {
+        return false;
+    }
+    if fa & fx & BOUNDARY != 0 {
+        // An interior edge between two boundary vertices would pinch the mesh.
+        return policy != BoundaryPolicy::Locked && !fan.iter().any(|q| q[1] == x);
+    }
+    a < x
+}
+
+/// Ranks the candidate edges of the vertices `lo..hi` (one spatial block): pushes onto `out` the
+/// key of every candidate whose kept cost bits are at most `cut` (and its cost within
+/// `thr_bits`), sorted (see [`sort_block`]). Edges at a vertex that already took part in a
+/// collapse this pass are skipped. With `region`, an edge whose other end lies outside it is not
+/// costed (its state may be changing on another thread) but pushed onto `cross` with cost 0.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn rank_block(
+    st: &State,
+    inc: &Incidence,
+    (lo, hi): (u32, u32),
+    policy: BoundaryPolicy,
+    (thr_bits, cut): (u32, u32),
+    region: Option<(u32, u32)>,
+    out: &mut Vec<u64>,
+    cross: &mut Vec<u64>,
+    tmp: &mut Vec<u64>,
+) {
+    let start = out.len();
+    for a in lo..hi {
+        let fan = inc.of(a);
+        // (A fan longer than MAX_FAN belongs to a locked vertex; the bound keeps the fan index
+        // within its 16 key bits in any case.)
+        let wa = st.vs[a as usize].load(Relaxed);
+        let fa = (wa & 0xff) as u8;
+        if fan.is_empty() || fan.len() > MAX_FAN || fa & LOCKED != 0 || wa & PLOCK != 0 {
             continue;
         }
-        match try_collapse(st, inc, (a, b), cos_min, region, need - out.removed, &mut scratch) {
-            Ok(nopp) => {
-                out.merges.push((a, b));
-                out.removed += nopp;
-                out.max_cost = out.max_cost.max(f32::from_bits(cbits) as f64);
+        let qa = st.quad(a);
+        let pa = st.pos(a);
+        let ba = fa & BOUNDARY != 0;
+        for (i, q) in fan.iter().enumerate() {
+            let x = q[0];
+            // From an interior vertex only edges to larger indices are candidates (see
+            // `edge_ok`), decided without reading the other end.
+            if !ba && x < a {
+                continue;
             }
-            Err(Reject::Flip) => out.rejected_flip += 1,
-            Err(Reject::Topology) => out.rejected_topology += 1,
-            Err(Reject::Budget) => {}
-            Err(Reject::Seam) => out.deferred.push(key),
+            if let Some((rlo, rhi)) = region {
+                // (Decided on the index alone: the other end's state is not read.)
+                if x < rlo || x >= rhi {
+                    cross.push(make_key(0, a, i));
+                    continue;
+                }
+            }
+            let wx = st.vs[x as usize].load(Relaxed);
+            let fx = (wx & 0xff) as u8;
+            if !edge_ok(policy, a, fa, fan, x, fx) || wx & PLOCK != 0 {
+                continue;
+            }
+            let bx = fx & BOUNDARY != 0;
+            let c = cost_bits(cost_of(&qa, pa, ba, &st.quad(x), st.pos(x), bx));
+            if c <= thr_bits {
+                let k = make_key(c, a, i);
+                if key_cost(k) <= cut {
+                    out.push(k);
+                }
+            }
         }
     }
-    out
+    sort_block(&mut out[start..], tmp);
+}
+
+/// The sample from which a fused pass estimates its rank cut: the first [`CUT_RUN`] vertices of
+/// every `CUT_SAMPLE · CUT_RUN` (vertices are in spatial order, so the runs spread over the
+/// surface and each is read as one contiguous piece of memory).
+const CUT_SAMPLE: usize = 16;
+/// See [`CUT_SAMPLE`].
+const CUT_RUN: usize = 64;
+
+/// The kept cost bits (as `f32` bits) of rank `keep` in cost order, from the histogram of the
+/// candidates' kept cost bits, each bin standing for `scale` candidates.
+fn cut_of_histogram(hist: &[u32], keep: usize, scale: usize) -> u32 {
+    let mut below = 0usize;
+    let mut cut16 = u16::MAX as usize;
+    for (c, &h) in hist.iter().enumerate() {
+        below += h as usize * scale;
+        if below > keep {
+            cut16 = c;
+            break;
+        }
+    }
+    (cut16 as u32) << 16
+}
+
+/// The rank cut of a fused pass (the kept cost bits of rank `keep`), estimated from the
+/// candidates of a fixed sample of the vertices (see [`CUT_SAMPLE`]), and whether it cuts
+/// anything. Integer sums over
+/// a fixed split, so independent of the thread count.
+fn sampled_cut(
+    st: &State,
+    inc: &Incidence,
+    policy: BoundaryPolicy,
+    thr_bits: u32,
+    keep: usize,
+) -> (u32, bool) {
+    let n = inc.cursor.len();
+    let ns = n.div_ceil(CUT_SAMPLE * CUT_RUN);
+    let hists: Vec<Vec<u32>> = (0..SORT_CHUNKS)
+        .into_par_iter()
+        .map(|p| {
+            let mut h = vec![0u32; 1 << 16];
+            let (mut keys, mut cross, mut tmp) = (Vec::new(), Vec::new(), Vec::new());
+            for s in p * ns / SORT_CHUNKS..(p + 1) * ns / SORT_CHUNKS {
+                let a = (s * CUT_SAMPLE * CUT_RUN) as u32;
+                let range = (a, (a + CUT_RUN as u32).min(n as u32));
+                keys.clear();
+                rank_block(
+                    st,
+                    inc,
+                    range,
+                    policy,
+                    (thr_bits, u32::MAX),
+                    None,
+                    &mut keys,
+                    &mut cross,
+                    &mut tmp,
+                );
+                for k in &keys {
+                    h[(k >> 48) as usize] += 1;
+                }
+            }
+            h
+        })
+        .collect();
+    let mut hist = vec![0u32; 1 << 16];
+    for h in &hists {
+        hist.iter_mut().zip(h).for_each(|(a, b)| *a += b);
+    }
+    let total = hist.iter().map(|&h| h as usize).sum::<usize>() * CUT_SAMPLE;
+    if total > keep {
+        (cut_of_histogram(&hist, keep, CUT_SAMPLE), true)
+    } else {
+        (u32::MAX, false)
+    }
+}
+
+/// The key of an edge between two regions (pushed by [`rank_block`] as `make_key(0, a, i)`),
+/// costed now, or `None` when an end took part in a collapse this pass, the edge is no candidate,
+/// or its cost is above `thr_bits` or its kept bits above `cut`.
+fn cross_key(
+    st: &State,
+    inc: &Incidence,
+    k: u64,
+    policy: BoundaryPolicy,
+    (thr_bits, cut): (u32, u32),
+) -> Option<u64> {
+    let (a, i) = (key_vertex(k), key_index(k));
+    let fan = inc.of(a);
+    let x = fan[i][0];
+    let (wa, wx) = (st.vs[a as usize].load(Relaxed), st.vs[x as usize].load(Relaxed));
+    let (fa, fx) = ((wa & 0xff) as u8, (wx & 0xff) as u8);
+    if (wa | wx) & PLOCK != 0 || !edge_ok(policy, a, fa, fan, x, fx) {
+        return None;
+    }
+    let (fa, fx) = (fa & BOUNDARY != 0, fx & BOUNDARY != 0);
+    let c = cost_bits(cost_of(&st.quad(a), st.pos(a), fa, &st.quad(x), st.pos(x), fx));
+    let key = make_key(c, a, i);
+    (c <= thr_bits && key_cost(key) <= cut).then_some(key)
 }
 
 /// Phase timer printed to stderr when `JAWCAD_DECIMATE_TIMING` is set (for profiling only).
 struct Phases {
     on: bool,
     last: std::time::Instant,
+    last_cpu: f64,
     acc: [f64; PHASE_NAMES.len()],
+    acc_cpu: [f64; PHASE_NAMES.len()],
+}
+
+/// CPU time (s) of all threads of this process, from `/proc/self/task/*/schedstat` (Linux; 0
+/// elsewhere). Profiling only: on a machine shared with other work it is steadier than the wall
+/// time.
+fn process_cpu_seconds() -> f64 {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else { return 0.0 };
+    let mut ns = 0u64;
+    for e in dir.flatten() {
+        let Ok(s) = std::fs::read_to_string(e.path().join("schedstat")) else { continue };
+        ns += s.split_whitespace().next().and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+    }
+    ns as f64 * 1e-9
 }
 
 const PHASE_NAMES: [&str; 10] = [
@@ -745,10 +1033,13 @@ const PHASE_NAMES: [&str; 10] = [
 
 impl Phases {
     fn new() -> Self {
+        let on = std::env::var_os("JAWCAD_DECIMATE_TIMING").is_some();
         Phases {
-            on: std::env::var_os("JAWCAD_DECIMATE_TIMING").is_some(),
+            on,
             last: std::time::Instant::now(),
+            last_cpu: if on { process_cpu_seconds() } else { 0.0 },
             acc: [0.0; PHASE_NAMES.len()],
+            acc_cpu: [0.0; PHASE_NAMES.len()],
         }
     }
 
@@ -757,16 +1048,25 @@ impl Phases {
     fn mark(&mut self, k: usize) {
         if self.on {
             let now = std::time::Instant::now();
+            let cpu = process_cpu_seconds();
             self.acc[k] += (now - self.last).as_secs_f64();
+            self.acc_cpu[k] += cpu - self.last_cpu;
             self.last = now;
+            self.last_cpu = cpu;
         }
     }
 
     fn print(&self) {
         if self.on {
-            let parts: Vec<String> =
-                PHASE_NAMES.iter().zip(&self.acc).map(|(n, t)| format!("{n} {t:.3}")).collect();
-            eprintln!("decimate phases (s): {}, total {:.3}", parts.join(", "), self.acc.iter().sum::<f64>());
+            for (what, acc) in [("wall", &self.acc), ("CPU", &self.acc_cpu)] {
+                let parts: Vec<String> =
+                    PHASE_NAMES.iter().zip(acc).map(|(n, t)| format!("{n} {t:.3}")).collect();
+                eprintln!(
+                    "decimate phases ({what}, s): {}, total {:.3}",
+                    parts.join(", "),
+                    acc.iter().sum::<f64>()
+                );
+            }
         }
     }
 }
@@ -1028,7 +1328,14 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         })
         .unzip_into_vecs(&mut vs, &mut st_quad);
     let flag = |v: u32| (vs[v as usize].load(Relaxed) & 0xff) as u8;
-    let nonmanifold = (0..n as u32).filter(|&v| flag(v) & LOCKED != 0 && !inc.of(v).is_empty()).count();
+    let nonmanifold = (0..n as u32)
+        .into_par_iter()
+        .with_min_len(4096)
+        .filter(|&v| flag(v) & LOCKED != 0 && !inc.of(v).is_empty())
+        .count();
+    // Vertices that may still take part in a collapse: a pass removes at most this many triangles.
+    let mut movable =
+        (0..n as u32).into_par_iter().with_min_len(4096).filter(|&v| flag(v) & LOCKED == 0).count();
     if opts.boundary == BoundaryPolicy::Preserve {
         // Boundary constraint planes: through each boundary edge, perpendicular to its face.
         let add = |v: u32, q: &Quadric| {
@@ -1129,127 +1436,154 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         // boundary edge from the end whose fan has it), if its cost is within `max_error_mm`.
         let need = n_tris - target;
         let edge_goal = need.div_ceil(2);
-        let edge_ok = move |a: u32, fa: u8, fan: &[[u32; 2]], x: u32, fx: u8| -> bool {
-            if (fa | fx) & LOCKED != 0 {
-                return false;
-            }
-            if fa & fx & BOUNDARY != 0 {
-                // An interior edge between two boundary vertices would pinch the mesh.
-                return policy != BoundaryPolicy::Locked && !fan.iter().any(|q| q[1] == x);
-            }
-            a < x
-        };
         let thr_bits = cost_bits(err_limit2);
-        ph.mark(3);
-        // 2. Rank every region in parallel, keeping the edges under the threshold; within a region,
-        // candidates are visited block by block, each block in cost order: far-apart edges do not
-        // interact, so this differs from the global order only at block seams, and it keeps the
-        // memory the collapses touch in cache.
-        {
-            let (st_r, inc_r, bs) = (&st, &inc, &block_start);
-            ranked.par_iter_mut().enumerate().for_each(|(r, out)| {
-                out.clear();
-                let mut tmp = Vec::new();
-                let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
-                for bl in r * per_region..(r + 1) * per_region {
-                    let start = out.len();
-                    for a in bs[bl]..bs[bl + 1] {
-                        let fan = inc_r.of(a);
-                        // (A fan longer than MAX_FAN belongs to a locked vertex; the bound keeps
-                        // the fan index within its 16 key bits in any case.)
-                        if fan.is_empty() || fan.len() > MAX_FAN || st_r.flags(a) & LOCKED != 0 {
-                            continue;
-                        }
-                        let qa = st_r.quad(a);
-                        let pa = st_r.pos(a);
-                        let fa = st_r.flags(a);
-                        let ba = fa & BOUNDARY != 0;
-                        for (i, q) in fan.iter().enumerate() {
-                            let x = q[0];
-                            let fx = st_r.flags(x);
-                            if !edge_ok(a, fa, fan, x, fx) {
-                                continue;
-                            }
-                            let bx = fx & BOUNDARY != 0;
-                            let c = cost_bits(plan_of(&qa, pa, ba, &st_r.quad(x), st_r.pos(x), bx).1);
-                            if c <= thr_bits {
-                                out.push(make_key(c, a, i));
-                            }
-                        }
-                    }
-                    sort_block(&mut out[start..], &mut tmp);
-                }
-            });
-        }
-        let mut n_cand: usize = ranked.iter().map(|r| r.len()).sum();
-        // A pass with far more candidates than it can use keeps only the cheapest (an exact rank
-        // cut), so that a pass limited by its budget does not spend it on the expensive edges of
-        // the first blocks it visits.
         let keep = cut_mult.saturating_mul(edge_goal);
-        let cut_applied = n_cand > keep;
-        if cut_applied {
-            // The kept cost bits take 2^16 values: the exact rank cut (the value of rank `keep` in
-            // cost order) comes from their histogram (integer sums, so independent of the split).
-            let hist = ranked
-                .par_iter()
-                .with_min_len(N_REGIONS / 4)
-                .fold(
-                    || vec![0u32; 1 << 16],
-                    |mut h, r| {
-                        for k in r {
-                            h[(k >> 48) as usize] += 1;
-                        }
-                        h
-                    },
-                )
-                .reduce(
-                    || vec![0u32; 1 << 16],
-                    |mut x, y| {
-                        x.iter_mut().zip(&y).for_each(|(a, b)| *a += b);
-                        x
-                    },
-                );
-            let mut below = 0usize;
-            let mut cut16 = u16::MAX as usize;
-            for (c, &h) in hist.iter().enumerate() {
-                below += h as usize;
-                if below > keep {
-                    cut16 = c;
-                    break;
-                }
-            }
-            let cut = (cut16 as u32) << 16;
-            ranked.par_iter_mut().for_each(|r| r.retain(|&k| key_cost(k) <= cut));
-            n_cand = ranked.iter().map(|r| r.len()).sum();
-        }
-        if n_cand == 0 {
-            break;
-        }
-        ph.mark(4);
-        // 3. Small passes use the exact global order, serially.
-        let blocked = n_cand >= MIN_PARALLEL_CANDIDATES;
-        if !blocked {
-            order.clear();
-            for r in &ranked {
-                order.extend_from_slice(r);
-            }
-            order.sort_unstable();
-        }
-        ph.mark(5);
-        // 4. Greedy collapses: regions in parallel, then the seams between them.
-        let runs: Vec<GreedyOut> = if blocked {
-            let (st_r, inc_r, rk, rs) = (&st, &inc, &ranked, &region_start);
-            // Each region may remove its share of the triangles still to go, in proportion to its
-            // candidates; the seams get the rest. So a pass never overshoots the target.
-            let total = n_cand as u128;
-            let budget = |r: usize| ((need as u128 * rk[r].len() as u128) / total) as usize;
-            let mut runs: Vec<GreedyOut> = (0..N_REGIONS)
+        ph.mark(3);
+        // A pass that cannot reach the target (each collapse removes at most two triangles and
+        // uses up two movable vertices) needs no budgets, so it can rank each block just before
+        // visiting it, while the block's data is in cache ("fused"); its rank cut is estimated
+        // from a sample. Other passes rank everything first.
+        let fused = movable <= need && inc.fan.len() / 2 >= MIN_PARALLEL_CANDIDATES;
+        let cut_applied;
+        let mut n_cand: usize;
+        let blocked;
+        // Greedy runs, candidates deferred to the seams, and what is left to remove after the
+        // regions.
+        let (mut runs, mut seams, left): (Vec<GreedyOut>, Vec<u64>, usize) = if fused {
+            let (cut, applied) = sampled_cut(&st, &inc, policy, thr_bits, keep);
+            cut_applied = applied;
+            blocked = true;
+            ph.mark(4);
+            let (st_r, inc_r, bs, rs) = (&st, &inc, &block_start, &region_start);
+            let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
+            let outs: Vec<(GreedyOut, Vec<u64>, usize)> = (0..N_REGIONS)
                 .into_par_iter()
-                .map(|r| greedy(st_r, inc_r, &rk[r], Region::Range(rs[r], rs[r + 1]), budget(r), cos_min))
+                .map(|r| {
+                    let mut g = Greedy::new();
+                    let (mut keys, mut tmp, mut cross) = (Vec::new(), Vec::new(), Vec::new());
+                    let (lo, hi) = (rs[r], rs[r + 1]);
+                    let mut count = 0usize;
+                    for bl in r * per_region..(r + 1) * per_region {
+                        keys.clear();
+                        let range = (bs[bl], bs[bl + 1]);
+                        rank_block(
+                            st_r,
+                            inc_r,
+                            range,
+                            policy,
+                            (thr_bits, cut),
+                            Some((lo, hi)),
+                            &mut keys,
+                            &mut cross,
+                            &mut tmp,
+                        );
+                        count += keys.len();
+                        g.visit(st_r, inc_r, &keys, Region::Range(lo, hi), need, cos_min);
+                    }
+                    (g.out, cross, count)
+                })
                 .collect();
             ph.mark(6);
+            // The edges between regions are costed now that no region runs: an edge whose ends
+            // are both untouched has its pass-start cost.
+            let cross: Vec<u64> = outs
+                .par_iter()
+                .flat_map_iter(|o| {
+                    o.1.iter().filter_map(|&k| cross_key(st_r, inc_r, k, policy, (thr_bits, cut)))
+                })
+                .collect();
+            n_cand = outs.iter().map(|o| o.2).sum::<usize>() + cross.len();
+            let mut runs: Vec<GreedyOut> = outs.into_iter().map(|o| o.0).collect();
+            let mut seams = cross;
+            for r in runs.iter_mut() {
+                seams.append(&mut r.deferred);
+            }
             let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
-            let mut seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
+            (runs, seams, left)
+        } else {
+            // 2. Rank every region in parallel, keeping the edges under the threshold; within a
+            // region, candidates are visited block by block, each block in cost order: far-apart
+            // edges do not interact, so this differs from the global order only at block seams,
+            // and it keeps the memory the collapses touch in cache.
+            {
+                let (st_r, inc_r, bs) = (&st, &inc, &block_start);
+                ranked.par_iter_mut().enumerate().for_each(|(r, out)| {
+                    out.clear();
+                    let (mut tmp, mut cross) = (Vec::new(), Vec::new());
+                    let per_region = RBLOCKS * RBLOCKS * RBLOCKS;
+                    for bl in r * per_region..(r + 1) * per_region {
+                        let range = (bs[bl], bs[bl + 1]);
+                        let thr = (thr_bits, u32::MAX);
+                        rank_block(st_r, inc_r, range, policy, thr, None, out, &mut cross, &mut tmp);
+                    }
+                });
+            }
+            n_cand = ranked.iter().map(|r| r.len()).sum();
+            // A pass with far more candidates than it can use keeps only the cheapest (an exact
+            // rank cut), so that a pass limited by its budget does not spend it on the expensive
+            // edges of the first blocks it visits.
+            cut_applied = n_cand > keep;
+            if cut_applied {
+                // The kept cost bits take 2^16 values: the exact rank cut (the value of rank
+                // `keep` in cost order) comes from their histogram (integer sums, so independent
+                // of the split).
+                let hist = ranked
+                    .par_iter()
+                    .with_min_len(N_REGIONS / 4)
+                    .fold(
+                        || vec![0u32; 1 << 16],
+                        |mut h, r| {
+                            for k in r {
+                                h[(k >> 48) as usize] += 1;
+                            }
+                            h
+                        },
+                    )
+                    .reduce(
+                        || vec![0u32; 1 << 16],
+                        |mut x, y| {
+                            x.iter_mut().zip(&y).for_each(|(a, b)| *a += b);
+                            x
+                        },
+                    );
+                let cut = cut_of_histogram(&hist, keep, 1);
+                ranked.par_iter_mut().for_each(|r| r.retain(|&k| key_cost(k) <= cut));
+                n_cand = ranked.iter().map(|r| r.len()).sum();
+            }
+            if n_cand == 0 {
+                break;
+            }
+            ph.mark(4);
+            // 3. Small passes use the exact global order, serially.
+            blocked = n_cand >= MIN_PARALLEL_CANDIDATES;
+            if !blocked {
+                order.clear();
+                for r in &ranked {
+                    order.extend_from_slice(r);
+                }
+                order.sort_unstable();
+            }
+            ph.mark(5);
+            if blocked {
+                // 4. Greedy collapses: regions in parallel, then the seams between them. Each
+                // region may remove its share of the triangles still to go, in proportion to its
+                // candidates; the seams get the rest. So a pass never overshoots the target.
+                let (st_r, inc_r, rk, rs) = (&st, &inc, &ranked, &region_start);
+                let total = n_cand as u128;
+                let budget = |r: usize| ((need as u128 * rk[r].len() as u128) / total) as usize;
+                let mut runs: Vec<GreedyOut> = (0..N_REGIONS)
+                    .into_par_iter()
+                    .map(|r| greedy(st_r, inc_r, &rk[r], Region::Range(rs[r], rs[r + 1]), budget(r), cos_min))
+                    .collect();
+                ph.mark(6);
+                let left = need - runs.iter().map(|r| r.removed).sum::<usize>().min(need);
+                let seams: Vec<u64> = runs.iter_mut().flat_map(|r| std::mem::take(&mut r.deferred)).collect();
+                (runs, seams, left)
+            } else {
+                (vec![greedy(&st, &inc, &order, Region::All, need, cos_min)], Vec::new(), 0)
+            }
+        };
+        if blocked {
             seams.par_sort_unstable();
             // The seams lie inside the cells of the grid shifted by half a region: run those cells
             // in parallel (each in global cost order, with its share of what is left), then the
@@ -1287,10 +1621,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             }
             runs.append(&mut sruns);
             runs.push(greedy(&st, &inc, &rest, Region::All, left2, cos_min));
-            runs
-        } else {
-            vec![greedy(&st, &inc, &order, Region::All, need, cos_min)]
-        };
+        }
         ph.mark(7);
         let mut pass_collapses = 0usize;
         for r in &runs {
@@ -1300,6 +1631,7 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
             report.max_collapse_error_mm = report.max_collapse_error_mm.max(r.max_cost.sqrt());
         }
         report.collapses += pass_collapses;
+        movable = movable.saturating_sub(pass_collapses);
         if pass_collapses == 0 {
             if !cut_applied {
                 break;
@@ -1319,8 +1651,19 @@ pub fn decimate(mesh: &TriMesh, opts: &DecimateOptions) -> Result<(TriMesh, Deci
         changed = true;
         if ph.on {
             eprintln!(
-                "pass {}: {} candidates (cut x{}), {} collapses, {} triangles left",
-                report.passes, n_cand, cut_mult, pass_collapses, n_tris
+                "pass {}{}: {} candidates (cut x{}), {} collapses, {} triangles left, rejected so far {} flip {} topology; CPU so far (s): rank {:.3} regions {:.3} seams {:.3} apply {:.3}",
+                report.passes,
+                if fused { " (fused)" } else { "" },
+                n_cand,
+                cut_mult,
+                pass_collapses,
+                n_tris,
+                report.rejected_flip,
+                report.rejected_topology,
+                ph.acc_cpu[4],
+                ph.acc_cpu[6],
+                ph.acc_cpu[7],
+                ph.acc_cpu[8]
             );
         }
         // Every vertex takes part in at most one collapse per pass, so the runs reset disjoint
@@ -1490,7 +1833,7 @@ fn try_collapse(
         return Err(Reject::Topology);
     }
     // Geometry: no remaining triangle may flip, turn too far or degenerate.
-    let (p, _) = st.plan(a, b);
+    let p = st.place(a, b);
     let (pa, pb) = (st.pos(a), st.pos(b));
     let ring = &ring[..nr];
     let cos2_min = cos_min * cos_min;

@@ -31,10 +31,8 @@
 
 use crate::network::{side_uv, QuadLayout, QuadParam};
 use crate::ReverseError;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymmetricOrdering};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Par, Side};
+use faer::Mat;
 use jawcad_core::{Point3, Vector3};
 use jawcad_spline::nurbs::basis::{basis_derivatives, find_span};
 use jawcad_spline::nurbs::fair::thin_plate_energy;
@@ -58,6 +56,20 @@ pub struct FitOptions {
     pub passes: usize,
     /// Newton steps of parameter correction per data point between passes.
     pub newton_steps: usize,
+    /// How the G1 condition's coefficients are chosen.
+    pub g1: G1Scheme,
+}
+
+/// The coefficients of the linear G1 condition `a D_A + D_B = b T` across each edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum G1Scheme {
+    /// Peters' fixed coefficients (`a = 1`, `b` linear from the end valences): the corner tangents
+    /// must be an affine image of a regular star; robust, but it bends the surface where the
+    /// layout's corner angles are far from regular.
+    Peters,
+    /// Coefficients read off the previous pass (the first pass is unconstrained), so any corner
+    /// configuration the data have is kept (default).
+    Adaptive,
 }
 
 impl Default for FitOptions {
@@ -66,10 +78,11 @@ impl Default for FitOptions {
             degree: 5,
             spans: 1,
             fairness: 1e-5,
-            g1_weight: 1e2,
+            g1_weight: 1e4,
             g1_samples_per_span: 10,
             passes: 4,
             newton_steps: 4,
+            g1: G1Scheme::Adaptive,
         }
     }
 }
@@ -267,19 +280,28 @@ pub fn fit_network(
         pass_max_mm: Vec::new(),
         seconds: 0.0,
     };
-    let g1 = g1_rows(layout, &num, &knots, p, opts.g1_samples_per_span * opts.spans)?;
-    report.g1_samples = g1.len() / 2;
+    let per_edge = opts.g1_samples_per_span * opts.spans;
+    let holders = edge_holders(layout)?;
+    let peters = peters_coefs(layout, per_edge);
+    let mut g1 = g1_rows(&holders, &num, &knots, p, &peters);
+    report.g1_samples = g1.len();
     let mut patches: Vec<NurbsSurface> = Vec::new();
     let mean_data = n_data as f64 / nq.max(1) as f64;
     let samples_per_edge = (opts.g1_samples_per_span * opts.spans + 1) as f64;
     let mu = opts.g1_weight * mean_data / samples_per_edge;
-    for _ in 0..opts.passes.max(1) {
-        control = solve_pass(&num, &knots, p, &data, &g1, &energy, opts.fairness, mu)?;
+    for pass in 0..opts.passes.max(1) {
+        // Adaptive G1: an unconstrained first pass, then coefficients read off the last fit.
+        let mu_pass = if opts.g1 == G1Scheme::Adaptive && pass == 0 { 0.0 } else { mu };
+        control = solve_pass(&num, &knots, p, &data, &g1, &energy, opts.fairness, mu_pass)?;
         patches = build_patches(&num, &knots, p, &control)?;
         // Parameter correction, then the residuals.
         let (rms, max) = correct_parameters(&patches, &mut data, opts.newton_steps);
         report.pass_rms_mm.push(rms);
         report.pass_max_mm.push(max);
+        if opts.g1 == G1Scheme::Adaptive {
+            let coefs = adaptive_coefs(layout, &holders, &patches, &peters, per_edge);
+            g1 = g1_rows(&holders, &num, &knots, p, &coefs);
+        }
     }
     report.seconds = t0.elapsed().as_secs_f64();
     Ok((PatchNetwork { patches, data }, report))
@@ -288,61 +310,185 @@ pub fn fit_network(
 /// A G1 condition row: coefficients over global control ids (the same for x, y and z).
 type Row = Vec<(u32, f64)>;
 
-/// The G1 condition rows of every edge: `D_A(t) + D_B(t) − γ(t) T(t)` at samples `t`, one row
-/// per sample (a vector condition; the coordinates share the coefficients).
-fn g1_rows(
-    layout: &QuadLayout,
-    num: &Numbering,
-    knots: &[f64],
-    p: usize,
-    per_edge: usize,
-) -> Result<Vec<Row>, ReverseError> {
-    let n = num.n;
+/// The two quads of a layout edge: `(quad, side, reversed)` each.
+type Holders = [(usize, usize, bool); 2];
+
+/// Which quads hold each layout edge, exactly two per edge.
+fn edge_holders(layout: &QuadLayout) -> Result<Vec<Holders>, ReverseError> {
     let mut holders: Vec<Vec<(usize, usize, bool)>> = vec![Vec::new(); layout.edges.len()];
-    let mut valence = vec![0usize; layout.corners.len()];
     for (q, quad) in layout.quads.iter().enumerate() {
         for (k, &(e, rev)) in quad.sides.iter().enumerate() {
             holders[e as usize].push((q, k, rev));
         }
+    }
+    holders
+        .into_iter()
+        .enumerate()
+        .map(|(e, h)| match h[..] {
+            [a, b] => Ok([a, b]),
+            _ => Err(ReverseError::Fit(format!("layout edge {e} is a side of {} quads, not 2", h.len()))),
+        })
+        .collect()
+}
+
+/// For side `k` of a quad (network.rs): the derivative across the side into the patch and the
+/// derivative along it (d/ds), as coefficients of `(S_u, S_v)`: side 0 `(s, 0)`: D = S_v,
+/// dC/ds = S_u; side 1 `(1, s)`: D = −S_u, dC/ds = S_v; side 2 `(1 − s, 1)`: D = −S_v,
+/// dC/ds = −S_u; side 3 `(0, 1 − s)`: D = S_u, dC/ds = −S_v. With `s = 1 − t` on a side that runs
+/// against its edge, dC/dt = −dC/ds.
+fn side_derivatives(k: usize) -> (f64, f64, f64, f64) {
+    match k {
+        0 => (0.0, 1.0, 1.0, 0.0),
+        1 => (-1.0, 0.0, 0.0, 1.0),
+        2 => (0.0, -1.0, -1.0, 0.0),
+        _ => (1.0, 0.0, 0.0, -1.0),
+    }
+}
+
+/// The G1 coefficients at every sample of every edge: the condition is
+/// `a · D_A(t) + D_B(t) − b · T(t) = 0` (A, B the edge's first and second quad).
+type Coefs = Vec<Vec<(f64, f64)>>;
+
+/// Peters' coefficients: `a = 1`, `b = γ(t) = 2 cos(2π/n)(1 − t) − 2 cos(2π/m) t`.
+fn peters_coefs(layout: &QuadLayout, per_edge: usize) -> Coefs {
+    let mut valence = vec![0usize; layout.corners.len()];
+    for quad in &layout.quads {
         for &c in &quad.corners {
             valence[c as usize] += 1;
         }
     }
+    layout
+        .edges
+        .iter()
+        .map(|e| {
+            let ca = (2.0 * std::f64::consts::PI / valence[e.ends[0] as usize].max(3) as f64).cos();
+            let cb = (2.0 * std::f64::consts::PI / valence[e.ends[1] as usize].max(3) as f64).cos();
+            (0..=per_edge)
+                .map(|s| {
+                    let t = s as f64 / per_edge as f64;
+                    (1.0, 2.0 * ca * (1.0 - t) - 2.0 * cb * t)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Coefficients read off a fitted network, consistent at every layout vertex. At each end of an
+/// edge the three derivatives `D_A`, `D_B` and `T` are corner tangents of boundary curves shared by
+/// all patches at that vertex; projected onto one plane (normal to the mean of the patch normals
+/// there) they are coplanar, and `D_B + a D_A = b T` is solved exactly for `(a, b)` in that plane.
+/// Every edge's condition at a vertex is then met by the same projected tangents, so the
+/// conditions around a vertex are compatible whatever its valence and corner angles (Peters'
+/// coefficients ask for an affine-regular star instead). Along the edge `a` and `b` are
+/// interpolated linearly. Where a corner is degenerate (`D_A` parallel to `T`) or folded
+/// (`a ≤ 0`: a corner angle of 180° or more in the plane), the edge keeps Peters' coefficients.
+fn adaptive_coefs(
+    layout: &QuadLayout,
+    holders: &[Holders],
+    patches: &[NurbsSurface],
+    fallback: &Coefs,
+    per_edge: usize,
+) -> Coefs {
+    let mut vnormal = vec![Vector3::zeros(); layout.corners.len()];
+    for (q, quad) in layout.quads.iter().enumerate() {
+        for (k, &c) in quad.corners.iter().enumerate() {
+            let uv = crate::network::corner_uv(k);
+            if let Some(n) = patches[q].normal(uv[0], uv[1]) {
+                vnormal[c as usize] += n;
+            }
+        }
+    }
+    // Each edge end's (a, b), or None where the corner is degenerate or folded.
+    let ends: Vec<[Option<(f64, f64)>; 2]> = holders
+        .par_iter()
+        .enumerate()
+        .map(|(e, hold)| {
+            let mut out = [None; 2];
+            for (end, t) in [(0usize, 0.0f64), (1, 1.0)] {
+                let Some(n) = vnormal[layout.edges[e].ends[end] as usize].try_normalize(1e-300) else {
+                    continue;
+                };
+                let flat = |x: Vector3| x - n * x.dot(&n);
+                let mut d = [Vector3::zeros(); 2];
+                let mut tan = Vector3::zeros();
+                for (h, &(q, k, rev)) in hold.iter().enumerate() {
+                    let uv = side_uv(k, rev, t);
+                    let der = patches[q].derivatives(uv[0], uv[1], 1);
+                    let (d_u, d_v, t_u, t_v) = side_derivatives(k);
+                    d[h] = flat(der[1][0] * d_u + der[0][1] * d_v);
+                    if h == 0 {
+                        let sgn = if rev { -1.0 } else { 1.0 };
+                        tan = flat((der[1][0] * t_u + der[0][1] * t_v) * sgn);
+                    }
+                }
+                // D_B + a D_A − b T = 0 in the plane (least squares of the consistent system).
+                let (m11, m12, m22) = (d[0].dot(&d[0]), -d[0].dot(&tan), tan.dot(&tan));
+                let (r1, r2) = (-d[0].dot(&d[1]), tan.dot(&d[1]));
+                let det = m11 * m22 - m12 * m12;
+                // Degenerate: |sin| of the angle between D_A and T under ~1°.
+                if !(m11 > 0.0 && m22 > 0.0 && det > 3e-4 * m11 * m22) {
+                    continue;
+                }
+                let a = (m22 * r1 - m12 * r2) / det;
+                // a ≤ 0 would accept a fold (D_B on D_A's side of the edge).
+                if a > 0.05 {
+                    out[end] = Some((a, (m11 * r2 - m12 * r1) / det));
+                }
+            }
+            out
+        })
+        .collect();
+    // A vertex takes the read-off coefficients only if every edge end at it has them; otherwise
+    // all its edge ends keep Peters' (the two kinds do not fit together at one vertex).
+    let mut vertex_ok = vec![true; layout.corners.len()];
+    for (e, end) in ends.iter().enumerate() {
+        for k in 0..2 {
+            if end[k].is_none() {
+                vertex_ok[layout.edges[e].ends[k] as usize] = false;
+            }
+        }
+    }
+    ends.iter()
+        .enumerate()
+        .map(|(e, end)| {
+            let f = &fallback[e];
+            let pick = |k: usize| match end[k] {
+                Some(ab) if vertex_ok[layout.edges[e].ends[k] as usize] => ab,
+                _ => f[if k == 0 { 0 } else { per_edge }],
+            };
+            let (e0, e1) = (pick(0), pick(1));
+            (0..=per_edge)
+                .map(|s| {
+                    let t = s as f64 / per_edge as f64;
+                    (e0.0 * (1.0 - t) + e1.0 * t, e0.1 * (1.0 - t) + e1.1 * t)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The G1 condition rows: `a D_A(t) + D_B(t) − b T(t)` at the samples of every edge, one row per
+/// sample (a vector condition; x, y and z share the coefficients).
+fn g1_rows(holders: &[Holders], num: &Numbering, knots: &[f64], p: usize, coefs: &Coefs) -> Vec<Row> {
+    let n = num.n;
     let mut rows = Vec::new();
     for (e, hold) in holders.iter().enumerate() {
-        if hold.len() != 2 {
-            return Err(ReverseError::Fit(format!(
-                "layout edge {e} is a side of {} quads, not 2",
-                hold.len()
-            )));
-        }
-        let [a, b] = layout.edges[e].ends;
-        let ca = (2.0 * std::f64::consts::PI / valence[a as usize] as f64).cos();
-        let cb = (2.0 * std::f64::consts::PI / valence[b as usize] as f64).cos();
-        for s in 0..=per_edge {
+        let per_edge = coefs[e].len() - 1;
+        for (s, &(ca, cb)) in coefs[e].iter().enumerate() {
             let t = s as f64 / per_edge as f64;
-            let gamma = 2.0 * ca * (1.0 - t) - 2.0 * cb * t;
             let mut row: std::collections::BTreeMap<u32, f64> = std::collections::BTreeMap::new();
             for (h, &(q, k, rev)) in hold.iter().enumerate() {
                 let uv = side_uv(k, rev, t);
                 let lb = local_basis(knots, p, n, uv[0], uv[1]);
-                // Across-derivative into the patch, and d/dt along the edge, per side (network.rs):
-                // side 0 (s, 0): D = S_v, dC/ds = S_u; side 1 (1, s): D = −S_u, dC/ds = S_v;
-                // side 2 (1 − s, 1): D = −S_v, dC/ds = −S_u; side 3 (0, 1 − s): D = S_u, dC/ds = −S_v;
-                // s = t, or 1 − t when the side runs against the edge (dC/dt = −dC/ds).
-                let (d_u, d_v, t_u, t_v) = match k {
-                    0 => (0.0, 1.0, 1.0, 0.0),
-                    1 => (-1.0, 0.0, 0.0, 1.0),
-                    2 => (0.0, -1.0, -1.0, 0.0),
-                    _ => (1.0, 0.0, 0.0, -1.0),
-                };
+                let (d_u, d_v, t_u, t_v) = side_derivatives(k);
                 let sgn = if rev { -1.0 } else { 1.0 };
+                let scale = if h == 0 { ca } else { 1.0 };
                 for r in 0..lb.w * lb.w {
                     let id = num.ids[q][(lb.i0 + r / lb.w) * n + lb.j0 + r % lb.w];
-                    let mut c = d_u * lb.du[r] + d_v * lb.dv[r];
-                    // −γ T, taken once (from the first patch; both give the same T).
+                    let mut c = scale * (d_u * lb.du[r] + d_v * lb.dv[r]);
+                    // −b T, taken once (from the first patch; both give the same T).
                     if h == 0 {
-                        c -= gamma * sgn * (t_u * lb.du[r] + t_v * lb.dv[r]);
+                        c -= cb * sgn * (t_u * lb.du[r] + t_v * lb.dv[r]);
                     }
                     if c != 0.0 {
                         *row.entry(id).or_insert(0.0) += c;
@@ -352,7 +498,7 @@ fn g1_rows(
             rows.push(row.into_iter().filter(|&(_, c)| c != 0.0).collect());
         }
     }
-    Ok(rows)
+    rows
 }
 
 /// One least-squares solve for all control points (three right-hand sides, one matrix).
@@ -430,48 +576,10 @@ fn solve_pass(
     let mat = SparseColMat::<usize, f64>::try_new_from_triplets(total, total, &trip)
         .map_err(|e| ReverseError::Fit(format!("assembling the normal equations: {e:?}")))?;
     drop(trip);
-    let x = spd_solve(&mat, b)?;
+    let x = crate::sparse::spd_solve(&mat, b, "the normal equations").map_err(|e| {
+        ReverseError::Fit(format!("{e}: a patch without data points? raise the fairness weight"))
+    })?;
     Ok((0..total).map(|i| Point3::new(x[(i, 0)], x[(i, 1)], x[(i, 2)])).collect())
-}
-
-/// Sequential sparse Cholesky solve of `A x = b` with `A` given by its lower triangle (AMD
-/// ordering). Sequential so that the bytes do not depend on the thread count.
-fn spd_solve(a: &SparseColMat<usize, f64>, mut b: Mat<f64>) -> Result<Mat<f64>, ReverseError> {
-    let n = a.nrows();
-    let symbolic =
-        factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default())
-            .map_err(|e| ReverseError::Fit(format!("symbolic factorization: {e:?}")))?;
-    let mut lval = vec![0.0f64; symbolic.len_val()];
-    let par = Par::Seq;
-    let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
-    let mut mem = MemBuffer::try_new(req)
-        .map_err(|_| ReverseError::Fit("out of memory for the factorization".into()))?;
-    symbolic
-        .factorize_numeric_llt::<f64>(
-            &mut lval,
-            a.as_ref(),
-            Side::Lower,
-            Default::default(),
-            par,
-            MemStack::new(&mut mem),
-            Default::default(),
-        )
-        .map_err(|e| {
-            ReverseError::Fit(format!(
-                "the normal equations are singular ({e:?}): a patch without data points? raise the fairness weight"
-            ))
-        })?;
-    let req = symbolic.solve_in_place_scratch::<f64>(b.ncols(), par);
-    let mut mem =
-        MemBuffer::try_new(req).map_err(|_| ReverseError::Fit("out of memory for the solve".into()))?;
-    LltRef::new(&symbolic, &lval).solve_in_place_with_conj(
-        faer::Conj::No,
-        b.as_mut(),
-        par,
-        MemStack::new(&mut mem),
-    );
-    debug_assert_eq!(b.nrows(), n);
-    Ok(b)
 }
 
 fn build_patches(

@@ -1,8 +1,8 @@
 //! Quality of a fitted patch network, measured independently of the fit.
 //!
-//! - **Deviation from the mesh**, both ways: every mesh vertex projected onto the network (Newton
-//!   from its fitted parameters, then also from the nearest sample of the patches around it when
-//!   that is closer), and a grid of points on every patch to their closest point on the mesh (BVH).
+//! - **Deviation from the mesh**, both ways: every mesh vertex to the network (the closest point
+//!   of a fine tessellation of the patches, refined by Newton on its patch), and a grid of points
+//!   on every patch to their closest point on the mesh (BVH).
 //!   Max and RMSE of each, and of both together.
 //! - **G1**: the angle between the normals of the two patches on each side of every layout edge,
 //!   at points between the fit's G1 samples, and between all patches at every layout vertex.
@@ -14,6 +14,7 @@ use crate::fit::{project, PatchNetwork};
 use crate::network::{side_uv, QuadLayout};
 use jawcad_core::Point3;
 use jawcad_mesh::bvh::Bvh;
+use jawcad_mesh::TriMesh;
 use rayon::prelude::*;
 
 /// Max and RMS of a set of distances (mm).
@@ -74,41 +75,52 @@ pub struct QualityReport {
 /// Measures `net` against the mesh of `layout`.
 pub fn measure(layout: &QuadLayout, net: &PatchNetwork, opts: &QualityOptions) -> QualityReport {
     let patches = &net.patches;
-    // Mesh vertices → network: the fit's data holds each vertex with its final parameters (the
-    // centroids are skipped: they are not mesh vertices). A vertex on a side appears in several
-    // quads; its distance is the smallest.
+    // Mesh vertices → network: the closest point of a fine tessellation of the patches (BVH),
+    // refined by Newton on its patch. The tessellation's point is a point of the surface's chord
+    // set, and Newton only lowers the distance, so each figure is a true distance to the network
+    // up to the tessellation's chord error where Newton cannot move (at a patch side).
     let pos = layout.mesh.positions();
-    let mut best = vec![f64::INFINITY; pos.len()];
-    // Re-project the mesh vertices from the data's parameters; vertices are the first entries of
-    // each quad's data list (param order), centroids follow.
-    let per_quad: Vec<Vec<f64>> = net
-        .data
-        .par_iter()
-        .enumerate()
-        .map(|(q, d)| {
-            let s = &patches[q];
-            let mut out = Vec::new();
-            for (x, uv) in d {
-                let uv = project(s, x, *uv, 6);
-                let r = (s.point(uv[0], uv[1]) - x).norm();
-                out.push(r);
+    let g = opts.patch_grid.max(2) * 2;
+    let mut tpos: Vec<Point3> = Vec::with_capacity(patches.len() * (g + 1) * (g + 1));
+    let mut tuv: Vec<(usize, [f64; 2])> = Vec::with_capacity(tpos.capacity());
+    let mut ttri: Vec<[u32; 3]> = Vec::with_capacity(patches.len() * g * g * 2);
+    for (q, s) in patches.iter().enumerate() {
+        let base = tpos.len() as u32;
+        for i in 0..=g {
+            for j in 0..=g {
+                let uv = [i as f64 / g as f64, j as f64 / g as f64];
+                tpos.push(s.point(uv[0], uv[1]));
+                tuv.push((q, uv));
             }
-            out
-        })
-        .collect();
-    // Map back to vertex ids by position lookup (exact: data points are copies of the positions).
-    let mut index: std::collections::HashMap<[u64; 3], usize> = std::collections::HashMap::new();
-    for (i, p) in pos.iter().enumerate() {
-        index.insert([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()], i);
-    }
-    for (q, list) in per_quad.iter().enumerate() {
-        for ((x, _), &r) in net.data[q].iter().zip(list) {
-            if let Some(&i) = index.get(&[x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]) {
-                best[i] = best[i].min(r);
+        }
+        let id = |i: usize, j: usize| base + (i * (g + 1) + j) as u32;
+        for i in 0..g {
+            for j in 0..g {
+                ttri.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                ttri.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
             }
         }
     }
-    let m2s: Vec<f64> = best.into_iter().filter(|d| d.is_finite()).collect();
+    let tess = TriMesh::from_parts_trusted(tpos, ttri);
+    let tbvh = Bvh::build(&tess);
+    let m2s: Vec<f64> = pos
+        .par_iter()
+        .map(|x| {
+            let Some(hit) = tbvh.closest_point(x) else { return f64::INFINITY };
+            let t = tess.triangles()[hit.triangle as usize];
+            let q = tuv[t[0] as usize].0;
+            let mut uv = [0.0; 2];
+            for k in 0..3 {
+                let w = hit.barycentric[k];
+                uv[0] += w * tuv[t[k] as usize].1[0];
+                uv[1] += w * tuv[t[k] as usize].1[1];
+            }
+            let s = &patches[q];
+            let d0 = (s.point(uv[0], uv[1]) - x).norm();
+            let uv1 = project(s, x, uv, 8);
+            d0.min((s.point(uv1[0], uv1[1]) - x).norm())
+        })
+        .collect();
 
     // Patch grids → mesh.
     let bvh = Bvh::build(&layout.mesh);
