@@ -50,6 +50,11 @@ pub struct FitArgs {
     /// Most spans per patch side tried with the tolerance.
     #[arg(long, default_value_t = 4)]
     pub max_spans: usize,
+    /// Write the patches tessellated (8 × 8 quads each) as a mesh, each vertex's quality a
+    /// per-patch value in [0, 1) (a PLY keeps it): `jawcad render FILE.ply --scalars viridis`
+    /// shows the patch layout.
+    #[arg(long)]
+    pub tessellation: Option<PathBuf>,
     /// Name of the solid (single mesh; layers are named after their layer).
     #[arg(long, default_value = "mandible")]
     pub name: String,
@@ -102,8 +107,8 @@ fn inputs(a: &FitArgs) -> Result<Vec<Input>> {
 }
 
 fn run_fit(a: FitArgs, ctx: &Ctx) -> Result<()> {
-    if a.step.is_none() && a.iges.is_none() && a.report.is_none() {
-        bail!("nothing to write: give --step, --iges and/or --report");
+    if a.step.is_none() && a.iges.is_none() && a.report.is_none() && a.tessellation.is_none() {
+        bail!("nothing to write: give --step, --iges, --report and/or --tessellation");
     }
     if !(a.patch_size.is_finite() && a.patch_size > 0.0) {
         bail!("--patch-size {} must be a positive length (mm)", a.patch_size);
@@ -121,6 +126,8 @@ fn run_fit(a: FitArgs, ctx: &Ctx) -> Result<()> {
     let params = serde_json::to_value(&opts)?;
     let mut prov = Provenance::new("nurbs fit", params.clone());
     let mut bodies = Vec::new();
+    let mut tess: Vec<TriMesh> = Vec::new();
+    let mut n_patches = 0usize;
     let mut reports: Vec<(String, ReconstructReport, serde_json::Value)> = Vec::new();
     for input in inputs(&a)? {
         let (mesh, p) = load(&input.path, "nurbs fit", params.clone(), ctx)?;
@@ -135,8 +142,11 @@ fn run_fit(a: FitArgs, ctx: &Ctx) -> Result<()> {
             let (rec, report) = ctx
                 .stage(&format!("reconstruct {name}"), || reconstruct(&piece, &opts, &ctx.bar))
                 .with_context(|| format!("{} ({name})", input.path.display()))?;
-            let shell = sew_patches(rec.network.patches, &SewOptions::default())
+            let shell = sew_patches(rec.network.patches.clone(), &SewOptions::default())
                 .with_context(|| format!("{} ({name}): sewing the patches", input.path.display()))?;
+            if a.tessellation.is_some() {
+                tess.push(tessellate(&rec.network.patches, &mut n_patches));
+            }
             let sew = serde_json::to_value(shell.report())?;
             reports.push((name.clone(), report, sew));
             bodies.push(Body { name, material: input.material.clone(), shell });
@@ -158,6 +168,16 @@ fn run_fit(a: FitArgs, ctx: &Ctx) -> Result<()> {
         )?),
         None => None,
     };
+    if let Some(path) = &a.tessellation {
+        let mut all = TriMesh::default();
+        let mut quality = Vec::new();
+        for t in &tess {
+            quality.extend_from_slice(t.vertex_quality().unwrap_or(&[]));
+            all.append(t);
+        }
+        all.set_vertex_quality(Some(quality))?;
+        crate::cmd_mesh::save(path, &all, &prov)?;
+    }
     for (path, text) in [(&a.step, &step), (&a.iges, &iges)] {
         if let (Some(path), Some(text)) = (path, text) {
             jawcad_core::write_atomic::<std::io::Error, _>(path, |w| w.write_all(text.as_bytes()))
@@ -209,4 +229,35 @@ fn split_components(mesh: &TriMesh) -> Vec<TriMesh> {
             m
         })
         .collect()
+}
+
+/// The patches as a triangle mesh, 8 × 8 quads each, every vertex's quality the golden-ratio
+/// sequence value of its patch (neighbouring patches get well-separated colours).
+fn tessellate(patches: &[jawcad_spline::NurbsSurface], counter: &mut usize) -> TriMesh {
+    const G: usize = 8;
+    let mut pos = Vec::with_capacity(patches.len() * (G + 1) * (G + 1));
+    let mut tris = Vec::with_capacity(patches.len() * G * G * 2);
+    let mut quality = Vec::with_capacity(pos.capacity());
+    for s in patches {
+        let base = pos.len() as u32;
+        let value = (*counter as f64 * 0.618_033_988_749_895).fract();
+        *counter += 1;
+        for i in 0..=G {
+            for j in 0..=G {
+                pos.push(s.point(i as f64 / G as f64, j as f64 / G as f64));
+                quality.push(value);
+            }
+        }
+        let id = |i: usize, j: usize| base + (i * (G + 1) + j) as u32;
+        for i in 0..G {
+            for j in 0..G {
+                tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+    }
+    let mut m = TriMesh::from_parts_trusted(pos, tris);
+    // Lengths match by construction.
+    let _ = m.set_vertex_quality(Some(quality));
+    m
 }

@@ -113,6 +113,7 @@ fn the_shared_mandible_as_step_and_iges_read_back_closed_within_the_deviation() 
     let Some(py) = gmsh_python() else { return };
     let d = tempfile::tempdir().unwrap();
     let (step, iges, report) = (d.path().join("m.step"), d.path().join("m.igs"), d.path().join("r.json"));
+    let tess = d.path().join("patches.ply");
     let out = ok(&[
         "--quiet",
         "nurbs",
@@ -126,6 +127,8 @@ fn the_shared_mandible_as_step_and_iges_read_back_closed_within_the_deviation() 
         s(&report),
         "--spans",
         "3",
+        "--tessellation",
+        s(&tess),
     ]);
     println!("{}", String::from_utf8_lossy(&out.stdout));
     let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
@@ -138,6 +141,11 @@ fn the_shared_mandible_as_step_and_iges_read_back_closed_within_the_deviation() 
     assert!(q["g1_max_deg"].as_f64().unwrap() <= 0.5, "{q}");
     assert!(q["gap_max_mm"].as_f64().unwrap() < 1e-9, "patches share their boundaries: {q}");
     assert!(rep["provenance"]["inputs"][0]["sha256"].as_str().unwrap().len() == 64);
+    // The tessellation: 9 × 9 vertices per patch, one quality value per patch.
+    let patches = q["patches"].as_u64().unwrap() as usize;
+    let t = jawcad_meshio::read_mesh(&tess).unwrap();
+    assert_eq!(t.n_vertices(), 81 * patches);
+    assert_eq!(t.vertex_quality().map(<[f64]>::len), Some(81 * patches));
     let mesh = jawcad_meshio::read_mesh(&mesh_path).unwrap();
     let bvh = Bvh::build(&mesh);
     for file in [&step, &iges] {
