@@ -142,11 +142,11 @@ fn run_fit(a: FitArgs, ctx: &Ctx) -> Result<()> {
             let (rec, report) = ctx
                 .stage(&format!("reconstruct {name}"), || reconstruct(&piece, &opts, &ctx.bar))
                 .with_context(|| format!("{} ({name})", input.path.display()))?;
-            let shell = sew_patches(rec.network.patches.clone(), &SewOptions::default())
-                .with_context(|| format!("{} ({name}): sewing the patches", input.path.display()))?;
             if a.tessellation.is_some() {
                 tess.push(tessellate(&rec.network.patches, &mut n_patches));
             }
+            let shell = sew_patches(rec.network.patches, &SewOptions::default())
+                .with_context(|| format!("{} ({name}): sewing the patches", input.path.display()))?;
             let sew = serde_json::to_value(shell.report())?;
             reports.push((name.clone(), report, sew));
             bodies.push(Body { name, material: input.material.clone(), shell });

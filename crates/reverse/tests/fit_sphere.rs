@@ -133,6 +133,12 @@ fn a_sphere_is_fitted_within_microns_with_g1_edges() {
     assert!(q.g1_max_deg < 0.01, "G1 {} deg", q.g1_max_deg);
     assert!(q.gap_max_mm < 1e-9, "gap {} mm", q.gap_max_mm);
     assert!(q.deviation.max_mm < 0.03 && q.deviation.rmse_mm < 0.015, "{:?}", q.deviation);
+    // Peters' fixed coefficients also join the cube's valence-3 corners with G1.
+    let peters = FitOptions { g1: jawcad_reverse::fit::G1Scheme::Peters, ..Default::default() };
+    let (pn, _) = fit_network(&layout, &param, &peters).unwrap();
+    let qp = measure(&layout, &pn, &QualityOptions::default());
+    println!("Peters: {qp:?}");
+    assert!(qp.g1_max_deg < 0.01 && qp.deviation.max_mm < 0.03, "{qp:?}");
     // Without the G1 term the patches meet at a visible angle: the term does the work.
     let (free, _) =
         fit_network(&layout, &param, &FitOptions { g1_weight: 0.0, passes: 1, ..Default::default() })

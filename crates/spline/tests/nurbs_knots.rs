@@ -6,25 +6,8 @@ use jawcad_core::Point3;
 use jawcad_spline::nurbs::SurfaceDirection;
 use jawcad_spline::{NurbsCurve, NurbsSurface, SplineError};
 
-const S2: f64 = std::f64::consts::FRAC_1_SQRT_2;
-
-fn circle(r: f64) -> NurbsCurve {
-    let c = [
-        (1.0, 0.0),
-        (1.0, 1.0),
-        (0.0, 1.0),
-        (-1.0, 1.0),
-        (-1.0, 0.0),
-        (-1.0, -1.0),
-        (0.0, -1.0),
-        (1.0, -1.0),
-        (1.0, 0.0),
-    ];
-    let control = c.iter().map(|&(x, y)| Point3::new(r * x, r * y, 0.0)).collect();
-    let weights = (0..9).map(|i| if i % 2 == 1 { S2 } else { 1.0 }).collect();
-    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1.0, 1.0, 1.0];
-    NurbsCurve::new(2, knots, control, weights).unwrap()
-}
+mod nurbs_support;
+use nurbs_support::circle;
 
 /// A rational cubic on a non-clamped, non-uniform knot vector.
 fn wiggly_curve() -> NurbsCurve {

@@ -3,42 +3,10 @@
 //! |ρ − R| in its plane.
 
 use jawcad_core::{Point3, Vector3};
-use jawcad_spline::{NurbsCurve, NurbsSurface};
+use jawcad_spline::NurbsSurface;
 
-const S2: f64 = std::f64::consts::FRAC_1_SQRT_2;
-
-fn circle(r: f64) -> NurbsCurve {
-    let c = [
-        (1.0, 0.0),
-        (1.0, 1.0),
-        (0.0, 1.0),
-        (-1.0, 1.0),
-        (-1.0, 0.0),
-        (-1.0, -1.0),
-        (0.0, -1.0),
-        (1.0, -1.0),
-        (1.0, 0.0),
-    ];
-    let control = c.iter().map(|&(x, y)| Point3::new(r * x, r * y, 0.0)).collect();
-    let weights = (0..9).map(|i| if i % 2 == 1 { S2 } else { 1.0 }).collect();
-    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1.0, 1.0, 1.0];
-    NurbsCurve::new(2, knots, control, weights).unwrap()
-}
-
-fn sphere(r: f64) -> NurbsSurface {
-    let prof = [(0.0, -r, 1.0), (r, -r, S2), (r, 0.0, 1.0), (r, r, S2), (0.0, r, 1.0)];
-    let circ = circle(1.0);
-    let mut control = Vec::new();
-    let mut weights = Vec::new();
-    for &(rad, z, wp) in &prof {
-        for (c, &wc) in circ.control_points().iter().zip(circ.weights()) {
-            control.push(Point3::new(rad * c.x, rad * c.y, z));
-            weights.push(wp * wc);
-        }
-    }
-    let ku = vec![0.0, 0.0, 0.0, 0.5, 0.5, 1.0, 1.0, 1.0];
-    NurbsSurface::new(2, 2, ku, circ.knots().to_vec(), 5, 9, control, weights).unwrap()
-}
+mod nurbs_support;
+use nurbs_support::{circle, sphere};
 
 /// Deterministic directions (golden-angle spiral).
 fn directions(n: usize) -> Vec<Vector3> {

@@ -13,6 +13,7 @@
 //! [`basis::MAX_DEGREE`]` + 1` entries (the constructors refuse higher degrees).
 
 use super::basis::{self, MAX_DEGREE};
+use super::knots::SurfaceDirection;
 use super::{NurbsCurve, NurbsSurface};
 use jawcad_core::{Point3, Vector3};
 
@@ -275,46 +276,32 @@ impl NurbsSurface {
         Some(n / len)
     }
 
-    /// The homogeneous control points `Σ_i N_{i,p}(u) Pw_{i,j}` (j = 0..count_v) of the curve
-    /// `u = const`, as Cartesian points and weights.
-    fn iso_u_net(&self, u: f64) -> (Vec<Point3>, Vec<f64>) {
-        let p = self.degree_u;
-        let u = clamp_param(u, self.domain().0);
-        let su = basis::find_span(&self.knots_u, p, self.count_u, u);
-        let mut nu = [0.0f64; W];
-        basis::basis_functions(&self.knots_u, p, su, u, &mut nu);
-        let mut pts = Vec::with_capacity(self.count_v);
-        let mut ws = Vec::with_capacity(self.count_v);
-        for j in 0..self.count_v {
-            let mut acc = [0.0f64; 4];
-            for (r, &b) in nu[..=p].iter().enumerate() {
-                let idx = (su - p + r) * self.count_v + j;
-                let w = self.weights[idx] * b;
-                let c = &self.control[idx];
-                acc[0] += w * c.x;
-                acc[1] += w * c.y;
-                acc[2] += w * c.z;
-                acc[3] += w;
+    /// The control net of an iso-parametric curve: `Σ_r N_r(t) Pw` along `dir` (u: the curve
+    /// `u = t`, running along v; v: the curve `v = t`, running along u), as Cartesian points and
+    /// weights.
+    fn iso_net(&self, dir: SurfaceDirection, t: f64) -> (Vec<Point3>, Vec<f64>) {
+        let (p, knots, count, range, others) = match dir {
+            SurfaceDirection::U => {
+                (self.degree_u, &self.knots_u, self.count_u, self.domain().0, self.count_v)
             }
-            pts.push(Point3::new(acc[0] / acc[3], acc[1] / acc[3], acc[2] / acc[3]));
-            ws.push(acc[3]);
-        }
-        (pts, ws)
-    }
-
-    /// Same as [`Self::iso_u_net`] for `v = const` (curve along u).
-    fn iso_v_net(&self, v: f64) -> (Vec<Point3>, Vec<f64>) {
-        let q = self.degree_v;
-        let v = clamp_param(v, self.domain().1);
-        let sv = basis::find_span(&self.knots_v, q, self.count_v, v);
-        let mut nv = [0.0f64; W];
-        basis::basis_functions(&self.knots_v, q, sv, v, &mut nv);
-        let mut pts = Vec::with_capacity(self.count_u);
-        let mut ws = Vec::with_capacity(self.count_u);
-        for i in 0..self.count_u {
+            SurfaceDirection::V => {
+                (self.degree_v, &self.knots_v, self.count_v, self.domain().1, self.count_u)
+            }
+        };
+        let index = |r: usize, k: usize| match dir {
+            SurfaceDirection::U => r * self.count_v + k,
+            SurfaceDirection::V => k * self.count_v + r,
+        };
+        let t = clamp_param(t, range);
+        let span = basis::find_span(knots, p, count, t);
+        let mut n = [0.0f64; W];
+        basis::basis_functions(knots, p, span, t, &mut n);
+        let mut pts = Vec::with_capacity(others);
+        let mut ws = Vec::with_capacity(others);
+        for k in 0..others {
             let mut acc = [0.0f64; 4];
-            for (s, &b) in nv[..=q].iter().enumerate() {
-                let idx = i * self.count_v + sv - q + s;
+            for (r, &b) in n[..=p].iter().enumerate() {
+                let idx = index(span - p + r, k);
                 let w = self.weights[idx] * b;
                 let c = &self.control[idx];
                 acc[0] += w * c.x;
@@ -331,14 +318,14 @@ impl NurbsSurface {
     /// The iso-parametric curve `v ↦ S(u, v)` at fixed `u` (clamped to the u range): exact, of degree
     /// `q` on the surface's v knots.
     pub fn iso_curve_u(&self, u: f64) -> NurbsCurve {
-        let (control, weights) = self.iso_u_net(u);
+        let (control, weights) = self.iso_net(SurfaceDirection::U, u);
         NurbsCurve { degree: self.degree_v, knots: self.knots_v.clone(), control, weights }
     }
 
     /// The iso-parametric curve `u ↦ S(u, v)` at fixed `v` (clamped to the v range): exact, of degree
     /// `p` on the surface's u knots.
     pub fn iso_curve_v(&self, v: f64) -> NurbsCurve {
-        let (control, weights) = self.iso_v_net(v);
+        let (control, weights) = self.iso_net(SurfaceDirection::V, v);
         NurbsCurve { degree: self.degree_u, knots: self.knots_u.clone(), control, weights }
     }
 
