@@ -63,6 +63,11 @@ pub struct ArchesArgs {
     /// Output folder: `upper.stl`, `lower.stl`, `truth.json`.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Also write scan-like open surfaces of both arches (what a scanner looking at the crowns
+    /// sees: `upper_scan.stl` in the same start pose as `upper.stl`, `lower_scan.stl`), sampled
+    /// on a grid of this pitch (mm).
+    #[arg(long, value_name = "PITCH_MM")]
+    pub scans: Option<f64>,
 }
 
 /// `demo`.
@@ -130,12 +135,28 @@ fn run_ct(a: CtArgs) -> Result<()> {
 
 fn run_arches(a: ArchesArgs) -> Result<()> {
     let opts = arches::ArchOptions::default();
-    let prov = Provenance::new("phantom arches", serde_json::to_value(opts)?);
+    let params = match a.scans {
+        Some(pitch) => serde_json::json!({ "arches": opts, "scan_pitch_mm": pitch }),
+        None => serde_json::to_value(opts)?,
+    };
+    let prov = Provenance::new("phantom arches", params);
     let pair = arches::arches(&opts)?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("{}: cannot create folder", a.output.display()))?;
     save(&a.output.join("upper.stl"), &pair.upper, &prov)?;
     save(&a.output.join("lower.stl"), &pair.lower, &prov)?;
+    if let Some(pitch) = a.scans {
+        use jawcad_phantom::arch_scan::{scan_surface, ScanOptions};
+        let opts = ScanOptions { pitch_mm: pitch };
+        let mut upper = pair.upper.clone();
+        let to_bite = pair.truth.true_upper_to_occlusion;
+        upper.transform(&to_bite);
+        let mut upper_scan = scan_surface(&upper, arches::Jaw::Upper, &opts)?;
+        upper_scan.transform(&to_bite.inverse());
+        let lower_scan = scan_surface(&pair.lower, arches::Jaw::Lower, &opts)?;
+        save(&a.output.join("upper_scan.stl"), &upper_scan, &prov)?;
+        save(&a.output.join("lower_scan.stl"), &lower_scan, &prov)?;
+    }
     save_json(&a.output.join("truth.json"), &serde_json::json!({ "truth": pair.truth, "provenance": prov }))?;
     Ok(())
 }

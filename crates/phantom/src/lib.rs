@@ -23,6 +23,7 @@
 mod error;
 mod grid;
 
+pub mod arch_scan;
 pub mod arches;
 pub mod ct;
 pub mod mandible;
