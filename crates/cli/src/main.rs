@@ -20,6 +20,7 @@ macro_rules! out {
 
 mod cmd_biomech;
 mod cmd_ct;
+mod cmd_dental;
 mod cmd_design_check;
 mod cmd_fea;
 mod cmd_mesh;
@@ -73,6 +74,10 @@ enum Command {
     /// NURBS reconstruction (the mandible paper, part 2): `nurbs fit MESH --step out.step --iges out.igs`.
     #[command(subcommand)]
     Nurbs(cmd_nurbs::NurbsCommand),
+    /// Virtual plaster models (the plaster paper): `dental occlude --upper U --lower L -o OUT`, scan
+    /// merge and repair, Tweed and GNA bases, measurements.
+    #[command(subcommand)]
+    Dental(cmd_dental::DentalCommand),
     /// The main job on the built-in phantom: generate a mandible, design a 10-hole plate on it from the
     /// shipped case file, write the plate, its report and its gap map, and print the plate's check.
     Demo(cmd_phantom::DemoArgs),
@@ -116,6 +121,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Render(a) => cmd_render::run(a, &ctx),
         Command::Ct(c) => cmd_ct::run(c, &ctx),
         Command::Nurbs(c) => cmd_nurbs::run(c, &ctx),
+        Command::Dental(c) => cmd_dental::run(c, &ctx),
         Command::Demo(a) => cmd_phantom::demo(a, &ctx),
     }
 }

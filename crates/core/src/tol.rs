@@ -176,3 +176,24 @@ pub const HARMONIC_WEIGHT_FLOOR: f64 = 1e-3;
 /// pp with a real jump cannot be converted. The fits of the crate (interpolation, csaps) are C² and
 /// leave jumps of ~1e-15 relative round-off; 1e-9 is far above that and far below any real step.
 pub const PP_CONTINUITY_REL: f64 = 1e-9;
+
+/// Relative slack of the warm-start shortcut of the dental crate's nearest-neighbour tree
+/// (`jawcad_dental::nn`): a query whose hint lies at squared distance `r²` is answered from the
+/// hint's neighbour list only when `4 r² (1 + slack)` fits the list's squared radius, and the list
+/// (whose squared distances are stored as `f32`, relative rounding 6e-8) is scanned up to that
+/// reach. 1e-6 covers the `f32` rounding and the `f64` round-off of the triangle inequality
+/// (~1e-15) with margin, and costs nothing measurable in reach.
+pub const NN_WARM_SLACK_REL: f64 = 1e-6;
+
+/// A point counts as *behind* a surface (penetrating it) only when the direction from it to its
+/// closest point on the surface is within acos(0.9) ≈ 26° of that triangle's outward normal. Behind
+/// an open scan's boundary, or beside a fold, the closest point lies on an edge at an oblique angle
+/// and the point is not inside anything (dental occlusion certificates, `jawcad-dental`).
+pub const BEHIND_SURFACE_COS: f64 = 0.9;
+
+/// Twice the area of a planar triangle, relative to its longest edge squared, below which its
+/// corners count as collinear in the dental base builder's planar constructions (ear clipping of
+/// floors, straight runs along hull edges, folds of the relaxed blending strip, a section's u axis
+/// parallel to its normal): about 10⁻⁹ rad of angle, far above the round-off of coordinates near
+/// 100 mm (~10⁻¹⁴) and far below any real corner of a scan's outline (~10⁻³ rad).
+pub const PLANAR_COLLINEAR_REL: f64 = 1e-9;

@@ -57,7 +57,7 @@ pub enum Refinement {
 }
 
 /// Options of [`fill_hole`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct HoleFillOptions {
     /// Refinement of the coarse triangulation.
     pub refinement: Refinement,

@@ -23,11 +23,13 @@ mod trimesh;
 
 pub mod boolean;
 pub mod bvh;
+pub mod bvh_pairs;
 pub mod check;
 pub mod components;
 pub mod decimate;
 pub mod distance;
 pub mod holefill;
+pub mod normals;
 pub mod primitives;
 pub mod query;
 pub mod remesh;

@@ -16,8 +16,10 @@
 //! Coordinates: the bone mesh's frame (mm). "Outward" is the mesh's own orientation (counter-clockwise
 //! seen from outside, as for every closed, outward `TriMesh`).
 
-use jawcad_core::{tol, Aabb, Point3, Vector3};
+use jawcad_core::{Aabb, Point3, Vector3};
 use jawcad_mesh::bvh::Bvh;
+pub use jawcad_mesh::normals::angle_weighted_vertex_normals;
+use jawcad_mesh::normals::corner_weighted_normal;
 use jawcad_mesh::TriMesh;
 use rayon::prelude::*;
 
@@ -84,55 +86,6 @@ pub fn snap_to_surface(mesh: &TriMesh, bvh: &Bvh, points: &[Point3]) -> Snapped 
 /// the normal of the surface under it. Zero for a point that cannot be snapped.
 pub fn surface_normals_at(mesh: &TriMesh, bvh: &Bvh, points: &[Point3]) -> Vec<Vector3> {
     snap_to_surface(mesh, bvh, points).normals
-}
-
-/// Angle-weighted normals of every vertex of `mesh` (unit; zero for a vertex that only degenerate
-/// triangles use or none). The whole-mesh form of what [`snap_to_surface`] computes locally.
-pub fn angle_weighted_vertex_normals(mesh: &TriMesh) -> Vec<Vector3> {
-    // Per-face weighted normals in parallel (each face's three corners at once), then a serial
-    // scatter in triangle order, so the sums do not depend on the thread count.
-    let corners: Vec<[Vector3; 3]> = mesh
-        .triangles()
-        .par_iter()
-        .enumerate()
-        .map(|(t, _)| {
-            [
-                corner_weighted_normal(mesh, t, 0),
-                corner_weighted_normal(mesh, t, 1),
-                corner_weighted_normal(mesh, t, 2),
-            ]
-        })
-        .collect();
-    let mut n = vec![Vector3::zeros(); mesh.n_vertices()];
-    for (tri, c) in mesh.triangles().iter().zip(&corners) {
-        for k in 0..3 {
-            n[tri[k] as usize] += c[k];
-        }
-    }
-    n.par_iter_mut().for_each(|v| {
-        let l = v.norm();
-        if l > 0.0 {
-            *v /= l;
-        }
-    });
-    n
-}
-
-/// Unit face normal of triangle `t` times its interior angle (radians) at corner `k`; zero for a
-/// degenerate triangle.
-fn corner_weighted_normal(mesh: &TriMesh, t: usize, k: usize) -> Vector3 {
-    let p = mesh.triangle(t);
-    let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
-    let nrm = (b - a).cross(&(c - a));
-    let e = [(b - a).norm_squared(), (c - b).norm_squared(), (a - c).norm_squared()];
-    let lmax2 = e[0].max(e[1]).max(e[2]);
-    if tol::is_degenerate_area(nrm.norm(), lmax2) {
-        return Vector3::zeros();
-    }
-    let (u, w) = (b - a, c - a);
-    // atan2(|u × w|, u · w) is accurate for every angle, unlike acos of the normalised dot product.
-    let angle = nrm.norm().atan2(u.dot(&w));
-    nrm.normalize() * angle
 }
 
 /// The angle-weighted normal of vertex `v` (not normalised), from the triangles around it found
