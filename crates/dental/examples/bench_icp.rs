@@ -140,6 +140,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let ans: Vec<_> = qs.iter().map(|q| tree.nearest_within(q, 4.0)).collect();
             let cold = t0.elapsed().as_secs_f64() * 1e9 / qs.len() as f64;
             let cold_cpu = (thread_cpu_ns() - c0) / qs.len() as f64;
+            if pass == 0 {
+                // Cold queries split by outcome: with a match within 2 mm, and without.
+                for want in [true, false] {
+                    let sub: Vec<Point3> =
+                        qs.iter().zip(&ans).filter(|(_, a)| a.is_some() == want).map(|(q, _)| *q).collect();
+                    let t0 = Instant::now();
+                    let k = sub.iter().filter(|q| tree.nearest_within(q, 4.0).is_some()).count();
+                    let ns = t0.elapsed().as_secs_f64() * 1e9 / sub.len().max(1) as f64;
+                    println!("  cold, matched {want}: {} queries, {ns:.0} ns/query ({k})", sub.len());
+                }
+            }
             let hints: Vec<u32> = ans.iter().map(|a| a.map_or(u32::MAX, |x| x.0)).collect();
             let t0 = Instant::now();
             let c0 = thread_cpu_ns();

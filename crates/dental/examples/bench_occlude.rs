@@ -8,6 +8,17 @@ use jawcad_dental::occlude::{occlude, pose_difference, OcclusionOptions};
 use jawcad_phantom::arches::{arches, ArchOptions, StartPose};
 use std::path::Path;
 
+/// CPU time of this process so far (s; user + system, from `/proc/self/stat`, Linux; 0 elsewhere):
+/// the machine is shared, so wall times vary with the other load; CPU time does much less.
+fn cpu_s() -> f64 {
+    let Ok(st) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
+    let Some(rest) = st.rfind(')').map(|i| &st[i + 2..]) else { return 0.0 };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // Fields 14 and 15 of stat (utime, stime) are 11 and 12 after the command name and state.
+    (tick(11) + tick(12)) / 100.0
+}
+
 fn main() {
     let level: u32 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(4);
     let poses = [
@@ -24,6 +35,18 @@ fn main() {
     if let Some(v) = env("OCC_STOP") {
         opts.settle.stop_motion_mm = v;
     }
+    if env("OCC_OLD").is_some_and(|v| v > 0.0) {
+        // The previous defaults (seven starts, stop at 2e-4 mm per step), for an A/B timing.
+        opts.start_shifts_mm =
+            vec![[0.0, 0.0], [0.0, -1.5], [0.0, 1.5], [0.0, -0.75], [0.0, 0.75], [-0.75, 0.0], [0.75, 0.0]];
+        opts.settle.stop_motion_mm = 2e-4;
+    }
+    if env("OCC_REFINE").is_some_and(|v| v > 0.0) {
+        opts.refine = jawcad_dental::occlude::BiteRefinement::MaxContactArea(Default::default());
+    }
+    if let Some(v) = env("OCC_STOPSTEPS") {
+        opts.settle.stop_steps = v as usize;
+    }
     if let Some(v) = env("OCC_DAMP") {
         opts.settle.damping_per_s = v;
     }
@@ -39,6 +62,7 @@ fn main() {
                 return;
             }
         };
+        let c0 = cpu_s();
         let occ = match occlude(&pair.upper, &pair.lower, &opts) {
             Ok(o) => o,
             Err(e) => {
@@ -46,10 +70,11 @@ fn main() {
                 return;
             }
         };
+        let cpu = cpu_s() - c0;
         let (d, a) =
             pose_difference(&occ.transform, &pair.truth.true_upper_to_occlusion, pair.upper.positions());
         println!(
-            "phantom level {level} ({} + {} vertices), start {:?} / {:?}: {:.3} s wall; error {d:.4} mm {a:.4}°; \
+            "phantom level {level} ({} + {} vertices), start {:?} / {:?}: {:.3} s wall, {cpu:.2} s CPU; error {d:.4} mm {a:.4}°; \
              max penetration {:.5} mm; contact area {:.2} / {:.2} mm²; steps {} (chosen) {} (all); start {} of {}; \
              stable {} (max {:.4} mm {:.4}°)",
             pair.upper.n_vertices(),
@@ -81,7 +106,7 @@ fn main() {
                 .frame
                 .scan_to_occlusal
                 .inverse_transform_vector(&jawcad_core::Vector3::z());
-            for c in [0.02, 0.05, 0.1, 0.2] {
+            for c in [0.05, 0.1] {
                 let ro = RefineOptions { contact_mm: c, margin_mm: 3.0 * c, ..RefineOptions::default() };
                 let (tp, ta) = closed_contact_area(
                     &pair.upper,

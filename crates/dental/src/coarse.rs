@@ -22,7 +22,7 @@ use crate::error::DentalError;
 use crate::frame::Jaw;
 use crate::occlusal_plane::{occlusal_frame, CrownSide, OcclusalFrameEstimate, OcclusalPlaneOptions};
 use jawcad_core::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
-use jawcad_mesh::bvh_pairs::{vertex_contacts, ContactBody, ContactScratch, ContactSet};
+use jawcad_mesh::bvh_pairs::{vertex_contacts_coherent, ContactBody, ContactScratch, ContactSet};
 use jawcad_mesh::TriMesh;
 use serde::Serialize;
 
@@ -192,6 +192,9 @@ pub fn correspondences(
 
 /// Smallest signed vertex-to-surface distance between the arches at `pose` (mm), over the vertices
 /// within `margin` of the other arch; `None` when nothing is within the margin.
+/// Slack of the coherent contact queries of [`drop_until_clear`] (mm).
+const DROP_SLACK_MM: f64 = 0.25;
+
 pub(crate) fn min_distance(
     lower: &ContactBody<'_>,
     upper: &ContactBody<'_>,
@@ -200,7 +203,10 @@ pub(crate) fn min_distance(
     scratch: &mut ContactScratch,
     set: &mut ContactSet,
 ) -> Option<f64> {
-    vertex_contacts(lower, upper, pose, margin, scratch, set);
+    // Coherent: the drop's poses differ by small vertical moves, so the candidate pairs found at
+    // the first (largest) margin are reused while the move stays within the slack (same results as
+    // `vertex_contacts`).
+    vertex_contacts_coherent(lower, upper, pose, margin, DROP_SLACK_MM, scratch, set);
     set.a_vertices.iter().chain(&set.b_vertices).map(|c| c.signed_distance_mm).reduce(f64::min)
 }
 
@@ -219,10 +225,12 @@ pub(crate) fn drop_until_clear(
     let mut set = ContactSet::default();
     let at = |lift: f64| Isometry3::from_parts((up * lift).into(), UnitQuaternion::identity()) * pose;
     let mut lift = start_lift;
-    // Make sure the start is clear (raise it if not).
+    // Make sure the start is clear (raise it if not): clear when no vertex within the margin lies
+    // behind the other surface (where the surfaces cross, vertices within an edge length of the
+    // crossing lie inside, and the scans' edges are far shorter than the margin).
     for _ in 0..20 {
         match min_distance(lower, upper, &at(lift), MARGIN, &mut scratch, &mut set) {
-            Some(d) if d < MARGIN => lift += 2.0 * MARGIN,
+            Some(d) if d < 0.0 => lift += 2.0 * MARGIN,
             _ => break,
         }
     }

@@ -15,7 +15,11 @@
 //!   normals from polygonal facets", *J. Graphics Tools* 3(1)) of the target mesh. Vertices without a
 //!   normal (unused, or used only by degenerate triangles) are left out of the target.
 //! - **Correspondences**: the exact nearest target vertex ([`crate::nn::PointTree`], warm-started
-//!   with the previous iteration's match) within `max_distance_mm`.
+//!   with the previous iteration's match) within `max_distance_mm`. A match comes with a
+//!   certificate radius ([`crate::nn::PointTree::nearest_slot_certified`]); each update's motion of
+//!   a point is bounded by `θ·ρ + |t|` (θ the update's rotation angle, ρ the point's distance to the
+//!   source centroid, `t` its translation), and while the motion summed since the match stays below
+//!   the radius the match is kept without a search (it is provably still the nearest vertex).
 //! - **Trimming** (Chetverikov, Svirko, Stepanov & Krsek 2002, "The trimmed iterative closest point
 //!   algorithm", *ICPR*): of the correspondences found, only the `trim_fraction` with the smallest
 //!   point-to-point distances enter the system (ties at the cut-off all enter). Outliers and the part
@@ -51,6 +55,10 @@ pub const CHUNK: usize = 1024;
 pub const MIN_CORRESPONDENCES: usize = 6;
 /// Radius of the target tree's warm-start lists, in typical point spacings.
 const WARM_RADIUS_SPACINGS: f64 = 2.5;
+/// Largest radius of a warm-start list, in typical point spacings (where the sampling is coarse).
+const WARM_MAX_RADIUS_SPACINGS: f64 = 7.5;
+/// A warm-start list's radius in largest extents of its point's leaf box (a few local spacings).
+const WARM_LEAF_FACTOR: f64 = 0.8;
 /// No match.
 const NONE: u32 = u32::MAX;
 
@@ -217,7 +225,12 @@ impl IcpTarget {
         let (centroid, axes) = principal_axes(&pts);
         let mut tree = PointTree::new(&pts);
         // Warm lists of a few point spacings: late iterations move points by much less than that.
-        tree.build_warm_lists(WARM_RADIUS_SPACINGS * tree.typical_spacing());
+        let sp = tree.typical_spacing();
+        tree.build_adaptive_warm_lists(
+            WARM_RADIUS_SPACINGS * sp,
+            WARM_MAX_RADIUS_SPACINGS * sp,
+            WARM_LEAF_FACTOR,
+        );
         let normals = tree.slot_ids().iter().map(|&i| normals[i as usize]).collect();
         let slot_points = tree.slot_ids().iter().map(|&i| pts[i as usize]).collect();
         Ok(IcpTarget { tree, normals, slot_points, centroid, axes })
@@ -334,7 +347,8 @@ fn morton_order(pts: &[Point3]) -> Vec<Point3> {
             (code << 32) | i as u64
         })
         .collect();
-    keys.sort_unstable();
+    // Unique keys (the index is in the low bits): the parallel sort is deterministic.
+    keys.par_sort_unstable();
     keys.iter().map(|k| pts[(k & 0xffff_ffff) as usize]).collect()
 }
 
@@ -514,6 +528,13 @@ impl Acc {
 #[derive(Default)]
 struct Scratch {
     hints: Vec<u32>,
+    /// Per source point: how far (mm) it may still move with its match certainly unchanged.
+    budget: Vec<f64>,
+    /// Per source point: its distance from the source centroid (mm; invariant under the pose).
+    rad: Vec<f64>,
+    /// The last update's rotation angle (rad) and translation length (mm): a point at distance ρ
+    /// from the centre moved by at most angle · ρ + translation.
+    step: (f64, f64),
     d2: Vec<f64>,
     sel: Vec<f64>,
     accs: Vec<Acc>,
@@ -570,9 +591,14 @@ fn run(
     s.hints.resize(n, NONE);
     s.d2.clear();
     s.d2.resize(n, f64::INFINITY);
+    s.budget.clear();
+    s.budget.resize(n, 0.0);
     s.accs.clear();
     s.accs.resize(n.div_ceil(CHUNK), Acc::default());
     let c0 = src.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n as f64;
+    s.rad.clear();
+    s.rad.extend(src.iter().map(|p| (p.coords - c0).norm()));
+    s.step = (0.0, 0.0);
     let max_d2 = opts.max_distance_mm * opts.max_distance_mm;
     let (max_it, tol_t, tol_r) = match *stop {
         IcpStop::Converged { max_iterations, translation_tol_mm, rotation_tol_deg } => {
@@ -630,6 +656,7 @@ fn run(
         let inc = Isometry3::from_parts(Translation3::from(c.coords + t - rot * c.coords), rot);
         iso = inc * iso;
         iso.rotation.renormalize();
+        s.step = (rot.angle(), t.norm());
         iterations += 1;
         if t.norm() < tol_t && w.norm() < tol_r {
             converged = true;
@@ -654,20 +681,48 @@ fn system(
     let normals = &target.normals;
     let tpts = &target.slot_points;
     let fused = trim >= 1.0;
+    // Motion bound of a point at distance ρ from the centre since the last pass, with slack for
+    // the rounding of the poses (relative, and absolute per update).
+    let (ang, tlen) = (s.step.0 * (1.0 + 1e-9), s.step.1 * (1.0 + 1e-9) + 1e-9);
     src.par_chunks(CHUNK)
         .zip(s.hints.par_chunks_mut(CHUNK))
         .zip(s.d2.par_chunks_mut(CHUNK))
+        .zip(s.budget.par_chunks_mut(CHUNK))
+        .zip(s.rad.par_chunks(CHUNK))
         .zip(s.accs.par_iter_mut())
-        .for_each(|(((ps, hs), ds), acc)| {
+        .for_each(|(((((ps, hs), ds), bs), rs), acc)| {
             let mut a = Acc::default();
             let mut prev = NONE;
-            for ((p0, h), d) in ps.iter().zip(hs.iter_mut()).zip(ds.iter_mut()) {
+            for ((((p0, h), d), bu), &rad) in
+                ps.iter().zip(hs.iter_mut()).zip(ds.iter_mut()).zip(bs.iter_mut()).zip(rs)
+            {
                 let p = Point3::from(rot * p0.coords + tr);
-                // Without a match of its own yet, the previous point's match is the hint.
-                let hint = if *h != NONE { *h } else { prev };
-                match tree.nearest_slot(&p, max_d2, hint) {
+                let moved = ang * rad + tlen;
+                let found = if *h != NONE && *bu > moved {
+                    // Certified: the nearest point is still the previous match.
+                    *bu -= moved;
+                    let q = *h;
+                    let v = p - tpts[q as usize];
+                    // Summed as the tree sums it (x, y, z), so the value is the same bit for bit.
+                    let d2 = v.x * v.x + v.y * v.y + v.z * v.z;
+                    (d2 <= max_d2).then_some((q, d2))
+                } else {
+                    // Without a match of its own yet, the previous point's match is the hint.
+                    let hint = if *h != NONE { *h } else { prev };
+                    match tree.nearest_slot_certified(&p, max_d2, hint) {
+                        Some((q, d2, g)) => {
+                            *h = q;
+                            *bu = g;
+                            Some((q, d2))
+                        }
+                        None => {
+                            *bu = 0.0;
+                            None
+                        }
+                    }
+                };
+                match found {
                     Some((q, d2)) => {
-                        *h = q;
                         prev = q;
                         *d = d2;
                         a.matched += 1;
@@ -721,6 +776,49 @@ fn system(
 mod tests {
     use super::*;
     use jawcad_mesh::primitives::icosphere;
+
+    #[test]
+    fn certified_matches_equal_brute_force_after_every_run_length() {
+        // Target and source of different samplings (ties and irregular spacing on the icosphere).
+        let target = icosphere(Point3::origin(), 5.0, 4);
+        let t = IcpTarget::new(&target).unwrap();
+        let src: Vec<Point3> = icosphere(Point3::new(0.2, -0.1, 0.15), 5.05, 3)
+            .positions()
+            .iter()
+            .map(|p| {
+                let r = UnitQuaternion::from_euler_angles(0.03, -0.02, 0.05);
+                r * p
+            })
+            .collect();
+        let opts = IcpOptions { trim_fraction: 1.0, ..IcpOptions::default() };
+        let max_d2 = opts.max_distance_mm * opts.max_distance_mm;
+        let mut s = Scratch::default();
+        for its in [0, 1, 2, 5, 12] {
+            let stop = IcpStop::FixedIterations { iterations: its };
+            let r = run(&t, &src, &Isometry3::identity(), &opts, &stop, &mut s).unwrap();
+            // The pose applied as `system` applies it (rotation matrix, then translation).
+            let rot = r.iso.rotation.to_rotation_matrix().into_inner();
+            for (k, p0) in src.iter().enumerate() {
+                let p = Point3::from(rot * p0.coords + r.iso.translation.vector);
+                let mut best: Option<(u32, f64)> = None;
+                for (i, q) in t.points().iter().enumerate() {
+                    let v = p - q;
+                    let d2 = v.x * v.x + v.y * v.y + v.z * v.z;
+                    if d2 <= max_d2 && best.is_none_or(|(_, b)| d2 < b) {
+                        best = Some((i as u32, d2));
+                    }
+                }
+                let got = (s.d2[k].is_finite()).then(|| (t.tree.slot_ids()[s.hints[k] as usize], s.d2[k]));
+                assert_eq!(got, best, "{its} iterations, point {k}");
+            }
+            // The later passes did take the certified path (points with a budget left).
+            let with_budget = s.budget.iter().filter(|&&b| b > 0.0).count();
+            if its >= 5 {
+                // Measured: 189 of 642 after 5 iterations.
+                assert!(with_budget * 5 > src.len(), "{with_budget} of {}", src.len());
+            }
+        }
+    }
 
     #[test]
     fn options_are_checked() {

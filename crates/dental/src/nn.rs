@@ -22,7 +22,18 @@
 //! within `2r` of the hint, triangle inequality), scanned in order of distance to the hint up to
 //! `2r`; (b) otherwise the search starts at the hint's leaf and climbs only until the node's region
 //! (the box of splitting planes above it) strictly holds the ball of radius `r`, so every candidate
-//! lies in that subtree. Exact all the same.
+//! lies in that subtree. Exact all the same. The list radius may differ per point
+//! ([`PointTree::build_adaptive_warm_lists`]: a few local spacings, from the point's leaf box), so
+//! that coarsely sampled regions of an irregular mesh stay on the fast path.
+//!
+//! **Certificates.** A list-path query can also return a radius `g` within which the query may
+//! move with its answer unchanged ([`PointTree::nearest_slot_certified`]; the "safe region" of a
+//! nearest neighbour under motion, as in kinetic data structures, Basch, Guibas & Hershberger
+//! 1999, "Data structures for mobile data", *J. Algorithms* 31(1)): with `b` the answer's distance
+//! and `s` a lower bound of every other point's distance, any query within `(s − b) / 2` of the
+//! original keeps the answer. ICP bounds each source point's motion per update (rotation angle ×
+//! its distance to the centre + translation) and skips the search while the accumulated motion
+//! stays below `g`, so converging iterations cost one distance per point.
 //!
 //! Coordinates are those of the points given (mm).
 
@@ -37,6 +48,9 @@ const LEAF_SIZE: usize = 16;
 pub const BATCH_CHUNK: usize = 1024;
 /// Marks a leaf node in [`Node::a`].
 const LEAF_BIT: u32 = 1 << 31;
+/// Most steps of the walk of a far hint through the warm lists
+/// ([`PointTree::nearest_slot_certified`]).
+const WALK_STEPS: usize = 3;
 /// No index.
 const NONE: u32 = u32::MAX;
 
@@ -84,8 +98,8 @@ pub struct PointTree {
 /// CSR form: the fast exact path of a warm-started query.
 #[derive(Clone, Debug)]
 struct WarmLists {
-    /// `radius²` (mm²).
-    r2: f64,
+    /// Each list's own `radius²` (mm²): the list holds every point within it of its owner.
+    own_r2: Vec<f64>,
     start: Vec<u32>,
     slot: Vec<u32>,
     /// Squared distance to the list's owner, rounded to `f32` (only used to stop the scan early,
@@ -204,7 +218,7 @@ impl PointTree {
                     // (triangle inequality), so when 4r² fits the list radius the hint's list holds
                     // every candidate.
                     let reach = 4.0 * d2 * (1.0 + tol::NN_WARM_SLACK_REL);
-                    if reach <= w.r2 {
+                    if reach <= w.own_r2[hs] {
                         let mut best_id = self.ids[hs];
                         let (a, b) = (w.start[hs] as usize, w.start[hs + 1] as usize);
                         for k in a..b {
@@ -232,6 +246,88 @@ impl PointTree {
         }
         self.search(&q, start, &mut best_d2, &mut best);
         (best != NONE).then_some((best, best_d2))
+    }
+
+    /// As [`Self::nearest_slot`], with a *certificate*: `(slot, squared distance, g)` where `g ≥ 0`
+    /// (mm) is a radius such that for every query point within `g` of `p` the nearest point of the
+    /// whole set (ties to the smallest index, no distance limit) is still this slot. `g` is zero
+    /// when the query was not answered from the hint's warm list (see the module documentation).
+    ///
+    /// How: the hint's list (sorted by distance to the hint) is scanned a little beyond the exact
+    /// `2r` bound, keeping the two smallest distances; points not scanned lie at least `L − r` from
+    /// `p` (`L` the first unscanned list distance, or the list radius). With `b` the answer's
+    /// distance and `s` a lower bound of every other point's, a query moved by less than
+    /// `(s − b) / 2` keeps the answer (triangle inequality), shrunk by the relative slack
+    /// [`tol::NN_WARM_SLACK_REL`] against rounding.
+    ///
+    /// A hint too far for its list first walks (at most three times) to the member of its
+    /// list nearest to `p`; the answer is exact whatever hint the walk ends on.
+    #[inline]
+    pub fn nearest_slot_certified(&self, p: &Point3, max_d2: f64, hint_slot: u32) -> Option<(u32, f64, f64)> {
+        let mut hint_slot = hint_slot;
+        let mut hs = hint_slot as usize;
+        if let (Some(w), true) = (&self.warm, hs < self.pts.len()) {
+            let q = [p.x, p.y, p.z];
+            let mut hd2 = self.d2_slot(&q, hs);
+            // A far hint: walk to the nearest of its list members while that improves it (a few
+            // steps), so the list path or a tighter tree search follows.
+            for _ in 0..WALK_STEPS {
+                if hd2 > max_d2 || 4.0 * hd2 * (1.0 + tol::NN_WARM_SLACK_REL) <= w.own_r2[hs] {
+                    break;
+                }
+                let (mut bd2, mut bs) = (hd2, hs);
+                for k in w.start[hs] as usize..w.start[hs + 1] as usize {
+                    let sl = w.slot[k] as usize;
+                    let d2 = self.d2_slot(&q, sl);
+                    if d2 < bd2 {
+                        bd2 = d2;
+                        bs = sl;
+                    }
+                }
+                if bs == hs {
+                    break;
+                }
+                hs = bs;
+                hd2 = bd2;
+                hint_slot = bs as u32;
+            }
+            let own_r2 = w.own_r2[hs];
+            let reach = 4.0 * hd2 * (1.0 + tol::NN_WARM_SLACK_REL);
+            if hd2 <= max_d2 && reach <= own_r2 {
+                let rh = hd2.sqrt();
+                // Scan a quarter of the list radius beyond the exact bound, for the certificate.
+                let ext = 2.0 * rh + 0.25 * own_r2.sqrt();
+                let lim = (ext * ext).min(own_r2).max(reach);
+                let (mut best_d2, mut best_id, mut best) = (hd2, self.ids[hs], hint_slot);
+                let mut second = f64::INFINITY;
+                let mut unscanned = own_r2;
+                let (a, b) = (w.start[hs] as usize, w.start[hs + 1] as usize);
+                for k in a..b {
+                    let e = f64::from(w.d2[k]);
+                    if e > lim {
+                        unscanned = e;
+                        break;
+                    }
+                    let sl = w.slot[k] as usize;
+                    let d2 = self.d2_slot(&q, sl);
+                    let id = self.pts[sl].id;
+                    if d2 < best_d2 || (d2 == best_d2 && id < best_id) {
+                        second = best_d2;
+                        best_d2 = d2;
+                        best_id = id;
+                        best = sl as u32;
+                    } else if d2 < second {
+                        second = d2;
+                    }
+                }
+                let slack = tol::NN_WARM_SLACK_REL;
+                let far = unscanned.sqrt() * (1.0 - slack) - rh;
+                let s = second.sqrt().min(far) * (1.0 - slack);
+                let g = (0.5 * (s - best_d2.sqrt() * (1.0 + slack))).max(0.0);
+                return Some((best, best_d2, if g.is_finite() { g } else { 0.0 }));
+            }
+        }
+        self.nearest_slot(p, max_d2, hint_slot).map(|(s, d2)| (s, d2, 0.0))
     }
 
     /// The core traversal: improves (`best_d2`, `best_id`) to the exact answer.
@@ -317,7 +413,34 @@ impl PointTree {
             self.warm = None;
             return;
         }
-        let r2 = radius_mm * radius_mm;
+        let own_r2 = vec![radius_mm * radius_mm; self.pts.len()];
+        self.build_lists(own_r2);
+    }
+
+    /// As [`Self::build_warm_lists`], with a radius per point that follows the local spacing:
+    /// `leaf_factor` times the largest extent of the bounding box of the point's leaf (16 points
+    /// at most: a few local spacings), clamped to `[min_radius_mm, max_radius_mm]`. Where the
+    /// sampling is coarse the lists reach further, so warm queries stay on the fast path.
+    pub fn build_adaptive_warm_lists(&mut self, min_radius_mm: f64, max_radius_mm: f64, leaf_factor: f64) {
+        let ok = |v: f64| v > 0.0 && v.is_finite();
+        if !(ok(min_radius_mm) && ok(max_radius_mm) && leaf_factor.is_finite()) || self.nodes.is_empty() {
+            self.warm = None;
+            return;
+        }
+        let hi = max_radius_mm.max(min_radius_mm);
+        let own_r2 = (0..self.pts.len())
+            .map(|s| {
+                let b = &self.boxes[self.leaf_of[s] as usize];
+                let ext = (b[3] - b[0]).max(b[4] - b[1]).max(b[5] - b[2]);
+                let r = (leaf_factor * ext).clamp(min_radius_mm, hi);
+                r * r
+            })
+            .collect();
+        self.build_lists(own_r2);
+    }
+
+    /// Builds the lists for the given squared radius of every slot.
+    fn build_lists(&mut self, own_r2: Vec<f64>) {
         let n = self.pts.len();
         let lists: Vec<Vec<(f64, u32)>> = (0..n)
             .into_par_iter()
@@ -325,7 +448,7 @@ impl PointTree {
             .map(|s| {
                 let q = self.pts[s].xyz();
                 let mut v = Vec::new();
-                self.for_each_within(&q, r2, |sl, d2| {
+                self.for_each_within(&q, own_r2[s], |sl, d2| {
                     if sl as usize != s {
                         v.push((d2, sl));
                     }
@@ -345,7 +468,7 @@ impl PointTree {
             }
             start.push(slot.len() as u32);
         }
-        self.warm = Some(WarmLists { r2, start, slot, d2 });
+        self.warm = Some(WarmLists { own_r2, start, slot, d2 });
     }
 
     /// A typical spacing of the points (mm): the median, over the leaves, of the smallest distance
@@ -629,6 +752,51 @@ mod tests {
             let h = tree.nearest(&(q + jawcad_core::Vector3::new(0.26, -0.24, 0.1))).map_or(0, |x| x.0);
             assert_eq!(tree.nearest_hinted(&q, 2.0, h), brute(&pts, &q, 2.0), "{q:?}");
         }
+    }
+
+    #[test]
+    fn certificates_hold_against_brute_force() {
+        // Irregular spacing: a dense and a sparse cluster, plus exact duplicates (ties).
+        let mut s = 17u64;
+        let mut pts: Vec<Point3> =
+            (0..1500).map(|_| Point3::new(rng(&mut s) * 4.0, rng(&mut s) * 4.0, rng(&mut s) * 0.5)).collect();
+        pts.extend((0..600).map(|_| Point3::new(5.0 + rng(&mut s) * 10.0, rng(&mut s) * 10.0, rng(&mut s))));
+        let dup: Vec<Point3> = pts[..50].to_vec();
+        pts.extend(dup);
+        let mut tree = PointTree::new(&pts);
+        let sp = tree.typical_spacing();
+        tree.build_adaptive_warm_lists(2.5 * sp, 7.5 * sp, 0.8);
+        let (mut certified, mut total) = (0, 0);
+        for k in 0..3000 {
+            let q = Point3::new(rng(&mut s) * 15.0, rng(&mut s) * 10.0, rng(&mut s) * 1.2 - 0.1);
+            let Some((i, _)) = brute(&pts, &q, f64::INFINITY) else { continue };
+            // Hints: the answer, a neighbour of it, or an arbitrary point.
+            let hint = match k % 3 {
+                0 => i,
+                1 => tree
+                    .nearest_hinted(&(q + jawcad_core::Vector3::new(0.05, 0.0, 0.0)), 1.0, u32::MAX)
+                    .map_or(i, |x| x.0),
+                _ => (k * 31 % pts.len()) as u32,
+            };
+            let hs = tree.slots()[hint as usize];
+            let (sl, d2, g) = tree.nearest_slot_certified(&q, 4.0, hs).map_or((NONE, 0.0, 0.0), |x| x);
+            let want = brute(&pts, &q, 4.0);
+            assert_eq!(want, (sl != NONE).then(|| (tree.slot_ids()[sl as usize], d2)), "query {k}");
+            total += 1;
+            if g > 0.0 {
+                certified += 1;
+                // Every query moved by less than g keeps the answer (no distance limit).
+                for _ in 0..8 {
+                    let dir =
+                        jawcad_core::Vector3::new(rng(&mut s) - 0.5, rng(&mut s) - 0.5, rng(&mut s) - 0.5);
+                    let q2 = q + dir.normalize() * (g * (0.9 + 0.1 * rng(&mut s)));
+                    let got = brute(&pts, &q2, f64::INFINITY).map(|x| x.0);
+                    assert_eq!(got, Some(tree.slot_ids()[sl as usize]), "query {k} moved by {g}");
+                }
+            }
+        }
+        // Enough certificates that the check above means something (measured: 735 of 3000).
+        assert!(certified * 6 > total, "{certified} of {total} certified");
     }
 
     #[test]

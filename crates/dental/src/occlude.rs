@@ -14,6 +14,18 @@
 //!   other arch); then the lower load point, then the earlier start. Starts that did not converge
 //!   rank after those that did. (Contact area alone, tried first, prefers bites tipped onto more
 //!   teeth: on the phantom it chose a bite 0.3 mm from the truth.)
+//!   Measured on the phantom: the settled bites have a larger contact area than the phantom's
+//!   constructed bite (a vertical closure to first contact) at every contact distance from 0.02 to
+//!   0.2 mm, and a load point no higher, so neither criterion recovers that construction better
+//!   than ~0.1–0.3 mm (see `tests/occlude_phantom.rs`).
+//! * **Refinement** ([`BiteRefinement`], off by default): a compass search from the bite for the
+//!   largest proximity-weighted contact area with the upper closed to first contact
+//!   ([`crate::occlude_refine`]). On the phantom (three start poses) and on the casts it found no
+//!   neighbouring pose with more area at any step from 0.1 down to 0.005 mm / degrees — the settled
+//!   bite is already a local maximum of contact area — so it is offered as a check, not run.
+//! * **Parallel runs**: the starts, the perturbations of the stability check and the refinement's
+//!   candidates run in parallel (rayon); each run's result is collected per run and the choice is
+//!   made in index order, so the bite is byte-identical whatever the thread count.
 //! * **Closing load** ([`ClosingLoad`]): at the centre of mass, as in the paper, or (default) at the
 //!   point between the first molars of the upper arch form: the masseter and medial pterygoid close
 //!   the jaw there (the bite force peaks at the first molars), and a load at the centre of mass of
@@ -21,7 +33,10 @@
 //! * **Stability check**: the chosen bite is perturbed (±0.3 mm along x and y of the lower's occlusal
 //!   frame, 1° about its x and z axes through the load point by default), lifted just clear, settled
 //!   again and compared with the chosen bite (largest displacement of an upper vertex, and rotation
-//!   angle of the difference); stable when every perturbed run returns within the tolerances. A
+//!   angle of the difference); stable when every perturbed run returns within the tolerances (the
+//!   report gives, for the runs that did not return, how much higher their load point settled:
+//!   [`StabilityReport::unreturned_height_margin_mm`]; on the casts 0.004 mm — neighbouring bites
+//!   0.6–1 mm away that are almost as deep, none deeper: a flat landscape, not an unstable bite). A
 //!   perturbed run that settles deeper than the chosen bite (its load point 0.005 mm lower or more)
 //!   replaces it and the check starts over (at most `max_hops` times: a basin-hopping search, since heavily
 //!   damped settling stops in the first basin it reaches).
@@ -230,6 +245,10 @@ pub struct StabilityReport {
     pub stable: bool,
     /// How many times a perturbed run settled deeper and replaced the bite before the final check.
     pub hops: usize,
+    /// Over the runs that did not return: the smallest height of their settled load point above the
+    /// bite's (mm; `None` when every run returned). A small positive value means a flat landscape —
+    /// neighbouring bites almost as deep as the chosen one, none deeper (a "long centric").
+    pub unreturned_height_margin_mm: Option<f64>,
 }
 
 /// Wall time of each stage of [`occlude`] (s).
@@ -429,6 +448,19 @@ fn check_options(o: &OcclusionOptions) -> Result<(), DentalError> {
                     reason: "each component must be finite and within ±20".into(),
                 });
             }
+        }
+    }
+    if let BiteRefinement::MaxContactArea(r) = &o.refine {
+        pos("RefineOptions::contact_mm", r.contact_mm)?;
+        pos("RefineOptions::closure_tol_mm", r.closure_tol_mm)?;
+        pos("RefineOptions::initial_step_mm", r.initial_step_mm)?;
+        pos("RefineOptions::final_step_mm", r.final_step_mm)?;
+        if !(r.margin_mm.is_finite() && r.margin_mm > r.contact_mm) {
+            return Err(DentalError::BadOption {
+                name: "RefineOptions::margin_mm",
+                value: r.margin_mm,
+                reason: "must be finite and larger than contact_mm".into(),
+            });
         }
     }
     if let ClosingLoad::FirstMolars { arc_fraction } = o.load {
@@ -634,6 +666,11 @@ pub fn occlude(upper: &TriMesh, lower: &TriMesh, opts: &OcclusionOptions) -> Res
         max_displacement_mm: runs.iter().map(|r| r.max_displacement_mm).fold(0.0, f64::max),
         max_angle_deg: runs.iter().map(|r| r.angle_deg).fold(0.0, f64::max),
         stable: runs.iter().all(|r| r.returned),
+        unreturned_height_margin_mm: runs
+            .iter()
+            .filter(|r| !r.returned)
+            .map(|r| r.load_height_mm - best_h)
+            .reduce(f64::min),
         hops,
         tolerance_mm: opts.stability_tolerance_mm,
         tolerance_deg: opts.stability_tolerance_deg,

@@ -321,26 +321,16 @@ pub fn repair_scan(
 fn check_options(o: &ScanRepairOptions) -> Result<(), DentalError> {
     let bad =
         |name, value: f64, reason: &str| Err(DentalError::BadOption { name, value, reason: reason.into() });
-    if !(o.min_fragment_area_mm2 >= 0.0 && o.min_fragment_area_mm2.is_finite()) {
-        return bad(
-            "ScanRepairOptions::min_fragment_area_mm2",
-            o.min_fragment_area_mm2,
-            "non-negative, finite (mm²)",
-        );
-    }
-    if !(o.max_hole_diameter_mm >= 0.0 && o.max_hole_diameter_mm.is_finite()) {
-        return bad(
-            "ScanRepairOptions::max_hole_diameter_mm",
-            o.max_hole_diameter_mm,
-            "non-negative, finite (mm)",
-        );
-    }
-    if !(o.bubble_ball_radius_mm >= 0.0 && o.bubble_ball_radius_mm.is_finite()) {
-        return bad(
-            "ScanRepairOptions::bubble_ball_radius_mm",
-            o.bubble_ball_radius_mm,
-            "non-negative, finite (mm)",
-        );
+    let lengths = [
+        ("ScanRepairOptions::min_fragment_area_mm2", o.min_fragment_area_mm2, "non-negative, finite (mm²)"),
+        ("ScanRepairOptions::max_hole_diameter_mm", o.max_hole_diameter_mm, "non-negative, finite (mm)"),
+        ("ScanRepairOptions::bubble_ball_radius_mm", o.bubble_ball_radius_mm, "non-negative, finite (mm)"),
+        ("ScanRepairOptions::max_bubble_diameter_mm", o.max_bubble_diameter_mm, "non-negative, finite (mm)"),
+    ];
+    for (name, v, reason) in lengths {
+        if !(v >= 0.0 && v.is_finite()) {
+            return bad(name, v, reason);
+        }
     }
     if !(0.0..1.0).contains(&o.ball_slack) {
         return bad("ScanRepairOptions::ball_slack", o.ball_slack, "in [0, 1)");
@@ -350,13 +340,6 @@ fn check_options(o: &ScanRepairOptions) -> Result<(), DentalError> {
             "ScanRepairOptions::max_rim_normal_spread_deg",
             o.max_rim_normal_spread_deg,
             "in [0, 180] degrees",
-        );
-    }
-    if !(o.max_bubble_diameter_mm >= 0.0 && o.max_bubble_diameter_mm.is_finite()) {
-        return bad(
-            "ScanRepairOptions::max_bubble_diameter_mm",
-            o.max_bubble_diameter_mm,
-            "non-negative, finite (mm)",
         );
     }
     Ok(())

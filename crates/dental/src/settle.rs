@@ -105,7 +105,7 @@ pub struct SettleOptions {
     /// penetrate within one step. Default 0.02.
     pub contact_skin_mm: f64,
     /// Stop when every point moves less than this per step, or less than `stop_steps` times this
-    /// over the last `stop_steps` steps (mm). Default 2e-4.
+    /// over the last `stop_steps` steps (mm). Default 5e-4 (2e-4 took twice the steps and chose bites of the same quality).
     pub stop_motion_mm: f64,
     /// ... for this many consecutive steps. Default 10.
     pub stop_steps: usize,
@@ -129,7 +129,7 @@ impl Default for SettleOptions {
             contact_damping_s: 0.002,
             margin_mm: 0.5,
             contact_skin_mm: 0.02,
-            stop_motion_mm: 2e-4,
+            stop_motion_mm: 5e-4,
             stop_steps: 10,
             max_steps: 3000,
             coherence_slack_mm: 0.1,

@@ -2,14 +2,17 @@
 //! (`truth.true_upper_to_occlusion`, the phantom's vertical closure to first contact).
 //!
 //! Error measure: the largest displacement over the upper's vertices between our transform and the
-//! truth, and the rotation angle of the error transform. Known limit (see the final report): the
-//! phantom's true bite rests on the first molars only (the second molars are ~0.035 mm apart), so a
-//! six-degree-of-freedom settle under any load not exactly above the first-molar contacts tips the
-//! upper onto the second molars by ~0.21°, which moves the incisors by ~0.2 mm; the assertion is
-//! therefore 0.25 mm and 0.5° (the issue asks for 0.1 mm and 0.5°).
+//! truth, and the rotation angle of the error transform. Known limit: the phantom's constructed bite
+//! is not centric occlusion by either criterion a tool can use — the bite found here has a larger
+//! contact area (proximity-weighted, both closed to first contact: ~25 mm² against ~18 mm² at
+//! level 2) and a load point no higher (asserted below) — and the phantom's bites are flat in pitch
+//! (the second molars ~0.035 mm apart at the truth), so the error stays ~0.14 mm / 0.22° at level 2
+//! and 0.2–0.3 mm at level 4. The assertion is therefore 0.25 mm and 0.5° (the issue asks for
+//! 0.1 mm and 0.5°; meeting it needs a phantom whose truth is a maximal-contact rest position).
 
 use jawcad_dental::compare::{compare_bites, CompareOptions};
 use jawcad_dental::occlude::{occlude, pose_difference, OcclusionOptions};
+use jawcad_dental::occlude_refine::closed_contact_area;
 use jawcad_phantom::arches::{arches, ArchOptions, StartPose};
 
 /// What the settle reaches on the phantom (see the module documentation); the issue's target is 0.1.
@@ -26,6 +29,18 @@ fn run(pose: StartPose, level: u32) {
         pose, occ.max_penetration_mm, occ.contact_area_upper_mm2, occ.contact_area_lower_mm2, occ.settling_steps,
         occ.total_steps, occ.stability.stable, occ.stability.max_displacement_mm, occ.wall_time_s
     );
+    // Why the error is not smaller: the phantom's truth is not centric occlusion by either
+    // criterion a tool can use. Our bite has the larger proximity-weighted contact area (both
+    // measured closed to first contact, independently of the search) and its load point sits no
+    // higher than the truth's (the truth is a vertical closure, not a rest position).
+    let up = jawcad_core::Vector3::z();
+    let ro = jawcad_dental::occlude_refine::RefineOptions::default();
+    let (_, truth_area) = closed_contact_area(&pair.upper, &pair.lower, &truth, &up, &ro);
+    let (_, our_area) = closed_contact_area(&pair.upper, &pair.lower, &occ.transform, &up, &ro);
+    let (truth_h, our_h) = ((truth * occ.load_point).z, (occ.transform * occ.load_point).z);
+    println!("  contact area (closed, 0.1 mm taper): ours {our_area:.3} mm², truth {truth_area:.3} mm²; load height ours {our_h:.4} truth {truth_h:.4} mm");
+    assert!(our_area >= truth_area, "{our_area} < {truth_area}");
+    assert!(our_h <= truth_h + 1e-3, "{our_h} > {truth_h}");
     assert!(d <= MAX_ERROR_MM && a <= 0.5, "error {d} mm {a}°");
     assert!(occ.max_penetration_mm <= 0.05, "penetration {}", occ.max_penetration_mm);
     assert!(occ.contact_area_upper_mm2 > 0.5 && occ.contact_area_lower_mm2 > 0.5);
@@ -72,4 +87,32 @@ fn bad_options_are_typed_errors() {
     assert!(e.to_string().contains("contact_mm"), "{e}");
     let o = OcclusionOptions { start_shifts_mm: vec![], ..OcclusionOptions::default() };
     assert!(occlude(&pair.upper, &pair.lower, &o).is_err());
+    let ro = jawcad_dental::occlude_refine::RefineOptions { margin_mm: 0.05, ..Default::default() };
+    let o = OcclusionOptions {
+        refine: jawcad_dental::occlude::BiteRefinement::MaxContactArea(ro),
+        ..OcclusionOptions::default()
+    };
+    let e = occlude(&pair.upper, &pair.lower, &o).unwrap_err();
+    assert!(e.to_string().contains("margin_mm"), "{e}");
+}
+
+#[test]
+fn result_is_identical_with_one_and_two_threads() {
+    // Starts, perturbations and the refinement run in parallel; each collects per run and chooses
+    // in index order, so the bite must be byte-identical whatever the thread count.
+    let pair = arches(&ArchOptions { crown_subdivisions: 1, ..ArchOptions::default() }).unwrap();
+    let o = OcclusionOptions {
+        refine: jawcad_dental::occlude::BiteRefinement::MaxContactArea(Default::default()),
+        ..OcclusionOptions::default()
+    };
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| occlude(&pair.upper, &pair.lower, &o).unwrap())
+    };
+    let (a, b) = (run_with(1), run_with(2));
+    assert_eq!(a.transform_matrix, b.transform_matrix);
+    assert_eq!(a.total_steps, b.total_steps);
+    assert_eq!(a.upper_clearance_mm, b.upper_clearance_mm);
+    assert_eq!(a.contact_points, b.contact_points);
+    assert_eq!(a.refinement.map(|r| r.evaluations), b.refinement.map(|r| r.evaluations));
 }

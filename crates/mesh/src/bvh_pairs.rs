@@ -135,6 +135,29 @@ impl Bvh {
     }
 
     /// Calls `f` for every pair of triangles, one of `self` and one of `other` moved by
+    /// `other_to_self`, that intersect (exact predicates, as in [`crate::selfintersect`]; the two
+    /// meshes share no vertex). The "all colliding triangle pairs" query of FCL, coal or MeshLib.
+    /// Degenerate triangles are skipped. Order: the traversal order, deterministic.
+    pub fn for_each_intersecting_pair(
+        &self,
+        other: &Bvh,
+        other_to_self: &Isometry3,
+        scratch: &mut PairScratch,
+        mut f: impl FnMut(&TrianglePair<'_>),
+    ) {
+        // Distinct index sets, so that no corner counts as shared by index.
+        const IP: [u32; 3] = [0, 1, 2];
+        const IQ: [u32; 3] = [3, 4, 5];
+        self.for_each_pair_within(other, other_to_self, 0.0, scratch, |pair| {
+            let (p, q) = (pair.self_corners, pair.other_corners);
+            let degenerate = |t: &[Point3; 3]| (t[1] - t[0]).cross(&(t[2] - t[0])).norm_squared() == 0.0;
+            if !degenerate(p) && !degenerate(q) && crate::selfintersect::triangles_intersect(p, &IP, q, &IQ) {
+                f(pair);
+            }
+        });
+    }
+
+    /// Calls `f` for every pair of triangles, one of `self` and one of `other` moved by
     /// `other_to_self`, whose bounding boxes come within `margin_mm` of each other (touching
     /// counts; a superset of the pairs within `margin_mm`, and of the pairs that intersect).
     /// A non-finite or negative margin is taken as 0. Order: the traversal order, deterministic.
@@ -165,7 +188,9 @@ impl Bvh {
     /// `margin_mm + slack_mm` at some earlier pose are kept in `cache` and reused, without a
     /// traversal, while every point of `other` has moved less than `slack_mm` from that pose (the
     /// bound is taken over the corners of `other`'s root box: a rigid motion's displacement is
-    /// affine in the point, so its norm peaks at a corner). The pairs reported are exactly those of
+    /// affine in the point, so its norm peaks at a corner) and the cached search distance is at most
+    /// `margin_mm + 2 slack_mm` (a cache built for a much wider search is rebuilt, so that its far
+    /// pairs are not box-tested at every call). The pairs reported are exactly those of
     /// [`Bvh::for_each_pair_within`], in the cached order. Use one cache per pair of trees.
     #[allow(clippy::too_many_arguments)]
     pub fn for_each_pair_within_coherent(
@@ -195,8 +220,10 @@ impl Bvh {
                 );
                 d = d.max((p * c - other_to_self * c).norm());
             }
-            // A little slack for the rounding of the moved boxes.
-            d + m + 1e-9 * (1.0 + d) <= cache.margin
+            // A little slack for the rounding of the moved boxes. A cache built for a much larger
+            // margin (a simulation's first steps search wider) is rebuilt: its many far pairs
+            // would all be box-tested at every step.
+            d + m + 1e-9 * (1.0 + d) <= cache.margin && cache.margin <= m + 2.0 * slack + 1e-9
         });
         let mv = Motion::of(other_to_self);
         if !reuse {
@@ -768,5 +795,36 @@ mod tests {
         assert!(deepest > 0.07 && deepest < 0.11, "{deepest}");
         // Symmetric situation: as many of a's vertices, to within the rotation's effect.
         assert!(!out.a_vertices.is_empty());
+    }
+}
+
+#[cfg(test)]
+mod intersecting_pairs_tests {
+    use super::*;
+    use crate::primitives::icosphere;
+
+    #[test]
+    fn intersecting_pairs_of_two_overlapping_spheres_equal_brute_force() {
+        let a = icosphere(Point3::origin(), 5.0, 2);
+        let b = icosphere(Point3::origin(), 5.0, 2);
+        let (ba, bb) = (Bvh::build(&a), Bvh::build(&b));
+        let pose = Isometry3::translation(6.0, 0.5, 0.3);
+        let mut found = Vec::new();
+        ba.for_each_intersecting_pair(&bb, &pose, &mut PairScratch::default(), |p| {
+            found.push((p.self_triangle, p.other_triangle))
+        });
+        found.sort_unstable();
+        let mut brute = Vec::new();
+        for i in 0..a.n_triangles() {
+            for j in 0..b.n_triangles() {
+                let p = a.triangle(i);
+                let q = b.triangle(j).map(|c| pose * c);
+                if crate::selfintersect::triangles_intersect(&p, &[0, 1, 2], &q, &[3, 4, 5]) {
+                    brute.push((i as u32, j as u32));
+                }
+            }
+        }
+        assert!(!brute.is_empty());
+        assert_eq!(found, brute);
     }
 }
