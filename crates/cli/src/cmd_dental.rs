@@ -80,6 +80,10 @@ pub struct OccludeArgs {
     /// Render the contact map (the lower arch coloured by clearance, seen from above) to this PNG.
     #[arg(long)]
     pub render: Option<PathBuf>,
+    /// Also settle from the upper arch's placement as given (dropped until just clear), for scans
+    /// that arrive roughly in occlusion (a scanner's bite frame, or casts opened about the hinge).
+    #[arg(long)]
+    pub start_from_input: bool,
 }
 
 /// `dental compare`.
@@ -370,8 +374,11 @@ fn moved(mesh: &TriMesh, iso: &Isometry3) -> TriMesh {
 }
 
 fn run_occlude(a: OccludeArgs, ctx: &Ctx) -> Result<()> {
-    use jawcad_dental::occlude::{occlude, OcclusionOptions};
-    let opts = OcclusionOptions::default();
+    use jawcad_dental::occlude::{occlude, InputPoseStart, OcclusionOptions};
+    let mut opts = OcclusionOptions::default();
+    if a.start_from_input {
+        opts.input_pose = InputPoseStart::Include;
+    }
     let params = serde_json::to_value(&opts)?;
     let (upper, pu) = load(&a.upper, "dental occlude", params.clone(), ctx)?;
     let (lower, pl) = load(&a.lower, "dental occlude", params, ctx)?;
