@@ -33,7 +33,10 @@ fn iso(m: &serde_json::Value) -> Isometry3 {
 
 fn arches(dir: &Path) -> PathBuf {
     let out = dir.join("arches");
-    ok(&["phantom", "arches", "-o", s(&out), "--scans", "0.4"]);
+    // 0.3 mm, the README's pitch: with the occlusal frame estimated from the open scan, one pocket
+    // of the lower scan's outline folds over itself in projection there, and the base used to be
+    // refused ("the floor of a pocket of 7 points could not be triangulated").
+    ok(&["phantom", "arches", "-o", s(&out), "--scans", "0.3"]);
     out
 }
 

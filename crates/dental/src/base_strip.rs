@@ -40,6 +40,10 @@ pub struct FloorReport {
     pub triangles: usize,
     /// Floor area (mm²).
     pub area_mm2: f64,
+    /// Pockets whose outline folds over itself in the occlusal plane (an overhanging scan edge), so
+    /// that no planar floor exists: left to the blending strip like a shallow stretch (the final
+    /// check still verifies the model).
+    pub folded_pockets: usize,
 }
 
 /// Closes the pockets of the outer loop `lccw` (counter-clockwise in xy) with floors (the pocket
@@ -125,9 +129,13 @@ fn pocket(
         poly.reverse();
         poly_ids.reverse();
     }
-    let tri = ear_clip(&poly).ok_or_else(|| DentalError::Base {
-        reason: format!("the floor of a pocket of {} points could not be triangulated", poly.len()),
-    })?;
+    let Some(tri) = ear_clip(&poly) else {
+        // No ear: the stretch folds over itself in projection. Bridge it with the ring like a
+        // shallow one; the strip then joins it directly, and the finished model is verified.
+        floor.folded_pockets += 1;
+        ring.extend_from_slice(&path[..path.len() - 1]);
+        return Ok(());
+    };
     let (a_id, b_id) = (path[0], path[path.len() - 1]);
     let mut emit = |b: &mut Builder, p: u32, q: u32, r: u32| {
         floor.area_mm2 += cross(b.xy(p), b.xy(q), b.xy(r)) / 2.0;
