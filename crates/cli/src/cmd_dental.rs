@@ -273,57 +273,21 @@ pub fn run(c: DentalCommand, ctx: &Ctx) -> Result<()> {
     }
 }
 
-/// A row-major 4 × 4 matrix of a rigid motion.
-fn matrix(iso: &Isometry3) -> [[f64; 4]; 4] {
-    let h = iso.to_homogeneous();
-    let mut m = [[0.0; 4]; 4];
-    for (r, row) in m.iter_mut().enumerate() {
-        for (c, v) in row.iter_mut().enumerate() {
-            *v = h[(r, c)];
-        }
-    }
-    m
-}
-
 /// Reads the `transform` (row-major 4 × 4 rigid motion) of a JSON report.
 fn read_transform(path: &Path) -> Result<Isometry3> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let doc: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let Some(rows) = doc.get("transform").and_then(|t| t.as_array()) else {
+    let Some(t) = doc.get("transform") else {
         bail!(
             "{}: no \"transform\" (a row-major 4 × 4 matrix, as `dental occlude --report` writes)",
             path.display()
         );
     };
-    let mut m = [[0.0f64; 4]; 4];
-    if rows.len() != 4 {
-        bail!("{}: \"transform\" has {} rows, expected 4", path.display(), rows.len());
-    }
-    for (r, row) in rows.iter().enumerate() {
-        let Some(vals) = row.as_array().filter(|v| v.len() == 4) else {
-            bail!("{}: \"transform\" row {r} is not 4 numbers", path.display());
-        };
-        for (c, v) in vals.iter().enumerate() {
-            m[r][c] = v.as_f64().filter(|x| x.is_finite()).with_context(|| {
-                format!("{}: \"transform\"[{r}][{c}] is not a finite number", path.display())
-            })?;
-        }
-    }
-    let rot = jawcad_core::Matrix3::new(
-        m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2],
-    );
-    // A rigid motion: orthonormal rotation with determinant +1, last row (0, 0, 0, 1).
-    let err = (rot.transpose() * rot - jawcad_core::Matrix3::identity()).abs().max();
-    if err > 1e-6 || rot.determinant() < 0.0 || m[3] != [0.0, 0.0, 0.0, 1.0] {
-        bail!(
-            "{}: \"transform\" is not a rigid motion (rotation error {err:.2e}, last row {:?})",
-            path.display(),
-            m[3]
-        );
-    }
-    let q = jawcad_core::UnitQuaternion::from_matrix(&rot);
-    Ok(Isometry3::from_parts(Vector3::new(m[0][3], m[1][3], m[2][3]).into(), q))
+    let m: [[f64; 4]; 4] = serde_json::from_value(t.clone())
+        .with_context(|| format!("{}: \"transform\" is not 4 rows of 4 numbers", path.display()))?;
+    jawcad_core::isometry_from_rows(&m, 1e-6)
+        .map_err(|e| anyhow::anyhow!("{}: \"transform\" is not a rigid motion: {e}", path.display()))
 }
 
 fn occlusal_frame(mesh: &TriMesh, jaw: Jaw, what: &Path) -> Result<ArchFrame> {
@@ -386,9 +350,6 @@ fn run_occlude(a: OccludeArgs, ctx: &Ctx) -> Result<()> {
     prov.inputs.extend(pl.inputs);
     let occ = ctx.stage("occlude", || occlude(&upper, &lower, &opts)).context("automatic occlusion")?;
     let upper_bite = moved(&upper, &occ.transform);
-    // Everything is computed before anything is written.
-    let lower_frame =
-        if a.render.is_some() { Some(occlusal_frame(&lower, Jaw::Lower, &a.lower)?) } else { None };
     save(&a.output, &upper_bite, &prov)?;
     if let Some(dir) = &a.contact_map {
         std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
@@ -399,8 +360,9 @@ fn run_occlude(a: OccludeArgs, ctx: &Ctx) -> Result<()> {
         save(&dir.join("upper_clearance.ply"), &u, &prov)?;
         save(&dir.join("lower_clearance.ply"), &l, &prov)?;
     }
-    if let (Some(path), Some(frame)) = (&a.render, lower_frame) {
-        let to_occ = frame.scan_to_occlusal;
+    if let Some(path) = &a.render {
+        // The lower's occlusal frame as the occlusion estimated it (lower scan → occlusal frame).
+        let to_occ = occ.coarse.lower_frame.frame.scan_to_occlusal;
         let cap = occ.contact_mm.max(1e-3) * 10.0;
         let clear: Vec<f64> = occ.lower_clearance_mm.iter().map(|d| d.min(cap)).collect();
         let map =
@@ -414,7 +376,7 @@ fn run_occlude(a: OccludeArgs, ctx: &Ctx) -> Result<()> {
         )?;
     }
     let mut doc = serde_json::to_value(&occ)?;
-    doc["transform"] = serde_json::to_value(matrix(&occ.transform))?;
+    doc["transform"] = serde_json::to_value(occ.transform_matrix)?;
     doc["provenance"] = serde_json::to_value(&prov)?;
     if let Some(path) = &a.report {
         save_json(path, &doc)?;
@@ -449,7 +411,7 @@ fn run_compare(a: CompareArgs, ctx: &Ctx) -> Result<()> {
     let cmp = compare_bites(&upper, &lower, &ta, &tb, &opts)?;
     if let Some(path) = &a.report {
         let mut doc = serde_json::to_value(&cmp)?;
-        doc["relative_transform"] = serde_json::to_value(matrix(&cmp.relative))?;
+        doc["relative_transform"] = serde_json::to_value(jawcad_core::isometry_to_rows(&cmp.relative))?;
         doc["provenance"] = serde_json::to_value(&prov)?;
         save_json(path, &doc)?;
     }

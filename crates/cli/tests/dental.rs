@@ -3,7 +3,7 @@
 //! measurements written as JSON, CSV and HTML, a refused merge that writes no mesh, a section of a
 //! known shape.
 
-use jawcad_core::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
+use jawcad_core::{Isometry3, Point3};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -26,9 +26,8 @@ fn json(p: &Path) -> serde_json::Value {
 }
 
 fn iso(m: &serde_json::Value) -> Isometry3 {
-    let g = |r: usize, c: usize| m[r][c].as_f64().unwrap();
-    let rot = Matrix3::new(g(0, 0), g(0, 1), g(0, 2), g(1, 0), g(1, 1), g(1, 2), g(2, 0), g(2, 1), g(2, 2));
-    Isometry3::from_parts(Vector3::new(g(0, 3), g(1, 3), g(2, 3)).into(), UnitQuaternion::from_matrix(&rot))
+    let rows: [[f64; 4]; 4] = serde_json::from_value(m.clone()).unwrap();
+    jawcad_core::isometry_from_rows(&rows, 1e-9).unwrap()
 }
 
 fn arches(dir: &Path) -> PathBuf {

@@ -16,6 +16,8 @@ pub mod aabb;
 pub mod atomic;
 pub mod progress;
 pub mod provenance;
+pub mod rigid;
+pub mod text;
 pub mod tol;
 pub mod toml_diag;
 
@@ -23,6 +25,8 @@ pub use aabb::Aabb;
 pub use atomic::{write_atomic, AtomicWriteError};
 pub use progress::{NoProgress, Progress};
 pub use provenance::{sha256_hex, InputDigest, Provenance};
+pub use rigid::{isometry_from_rows, isometry_to_rows};
+pub use text::xml_escape;
 
 /// A point in 3-D space, `f64`, millimetres. The frame is stated by whoever holds it.
 pub type Point3 = nalgebra::Point3<f64>;

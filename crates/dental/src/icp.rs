@@ -554,13 +554,7 @@ struct RunOut {
 
 impl RunOut {
     fn into_result(self, start_index: usize, starts: Vec<StartScore>) -> IcpResult {
-        let m = self.iso.to_homogeneous();
-        let mut rows = [[0.0; 4]; 4];
-        for (i, row) in rows.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = m[(i, j)];
-            }
-        }
+        let rows = jawcad_core::isometry_to_rows(&self.iso);
         IcpResult {
             transform: self.iso,
             transform_matrix: rows,

@@ -318,12 +318,6 @@ pub struct Occlusion {
     pub reversed: [bool; 2],
 }
 
-/// Row-major 4 × 4 of an isometry.
-pub fn matrix_of(iso: &Isometry3) -> [[f64; 4]; 4] {
-    let h = iso.to_homogeneous();
-    std::array::from_fn(|r| std::array::from_fn(|c| h[(r, c)]))
-}
-
 /// Largest displacement of `pts` between poses `a` and `b` (mm) and the rotation angle of `a⁻¹ b`
 /// (degrees).
 pub fn pose_difference(a: &Isometry3, b: &Isometry3, pts: &[Point3]) -> (f64, f64) {
@@ -557,7 +551,7 @@ pub fn occlude(upper: &TriMesh, lower: &TriMesh, opts: &OcclusionOptions) -> Res
             r,
             StartReport {
                 shift_mm: sh,
-                transform: matrix_of(&r.pose),
+                transform: jawcad_core::isometry_to_rows(&r.pose),
                 steps: r.steps,
                 converged: r.converged,
                 load_height_mm: r.load_height_mm,
@@ -727,7 +721,7 @@ pub fn occlude(upper: &TriMesh, lower: &TriMesh, opts: &OcclusionOptions) -> Res
     let area_l = contact_area(&va_l, &lmap, opts.contact_mm);
     Ok(Occlusion {
         transform: pose,
-        transform_matrix: matrix_of(&pose),
+        transform_matrix: jawcad_core::isometry_to_rows(&pose),
         contact_points,
         upper_clearance_mm: umap,
         lower_clearance_mm: lmap,

@@ -5,6 +5,7 @@
 //! can be archived with the model; the renders are PNG files in the same folder, referenced by
 //! relative name.
 
+use jawcad_core::xml_escape;
 use serde::Serialize;
 
 /// One row: a name, a value already formatted with its precision, and the unit.
@@ -73,26 +74,11 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-fn html_escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&#39;"),
-            c => o.push(c),
-        }
-    }
-    o
-}
-
 /// The HTML page: the title, the tables, the figures and the provenance (pretty JSON).
 pub fn to_html(title: &str, tables: &[Table], figures: &[Figure], provenance_json: &str) -> String {
     let mut s = String::new();
     s.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
-    s.push_str(&format!("<title>{}</title>\n", html_escape(title)));
+    s.push_str(&format!("<title>{}</title>\n", xml_escape(title)));
     s.push_str(
         "<style>body{font-family:sans-serif;margin:2em;max-width:70em}table{border-collapse:collapse;margin:1em 0}\
          th,td{border:1px solid #bbb;padding:0.3em 0.8em}td.v{text-align:right;font-variant-numeric:tabular-nums}\
@@ -100,18 +86,18 @@ pub fn to_html(title: &str, tables: &[Table], figures: &[Figure], provenance_jso
          pre{background:#f6f6f6;padding:1em;overflow-x:auto;font-size:0.8em}</style>\n",
     );
     s.push_str("</head>\n<body>\n");
-    s.push_str(&format!("<h1>{}</h1>\n", html_escape(title)));
+    s.push_str(&format!("<h1>{}</h1>\n", xml_escape(title)));
     for t in tables {
         s.push_str(&format!(
             "<h2>{}</h2>\n<table>\n<tr><th>measure</th><th>value</th><th>unit</th></tr>\n",
-            html_escape(&t.title)
+            xml_escape(&t.title)
         ));
         for r in &t.rows {
             s.push_str(&format!(
                 "<tr><td>{}</td><td class=\"v\">{}</td><td>{}</td></tr>\n",
-                html_escape(&r.name),
-                html_escape(&r.value),
-                html_escape(&r.unit)
+                xml_escape(&r.name),
+                xml_escape(&r.value),
+                xml_escape(&r.unit)
             ));
         }
         s.push_str("</table>\n");
@@ -121,14 +107,14 @@ pub fn to_html(title: &str, tables: &[Table], figures: &[Figure], provenance_jso
         for f in figures {
             s.push_str(&format!(
                 "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n",
-                html_escape(&f.file),
-                html_escape(&f.caption),
-                html_escape(&f.caption)
+                xml_escape(&f.file),
+                xml_escape(&f.caption),
+                xml_escape(&f.caption)
             ));
         }
     }
     s.push_str("<h2>Provenance</h2>\n<pre>");
-    s.push_str(&html_escape(provenance_json));
+    s.push_str(&xml_escape(provenance_json));
     s.push_str("</pre>\n</body>\n</html>\n");
     s
 }

@@ -111,6 +111,21 @@ pub struct Hole {
     pub left_open: Option<String>,
 }
 
+impl Hole {
+    /// A boundary loop's figures, with no patch yet.
+    fn of_loop(positions: &[Point3], l: &[u32], perimeter_mm: f64, left_open: Option<String>) -> Hole {
+        Hole {
+            boundary_vertices: l.len(),
+            diameter_mm: loop_diameter(positions, l),
+            perimeter_mm,
+            centroid: centroid(positions, l),
+            patch_area_mm2: 0.0,
+            patch_triangles: 0,
+            left_open,
+        }
+    }
+}
+
 /// A bubble that was cut out and filled.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Bubble {
@@ -253,15 +268,7 @@ pub fn repair_scan(
     for (k, l) in loops.iter().enumerate() {
         let bubble =
             l.iter().map(|&v| ring_of.get(v as usize).copied().unwrap_or(u32::MAX)).find(|&b| b != u32::MAX);
-        let hole = |why: Option<String>| Hole {
-            boundary_vertices: l.len(),
-            diameter_mm: loop_diameter(m.positions(), l),
-            perimeter_mm: perim[k],
-            centroid: centroid(m.positions(), l),
-            patch_area_mm2: 0.0,
-            patch_triangles: 0,
-            left_open: why,
-        };
+        let hole = |why: Option<String>| Hole::of_loop(m.positions(), l, perim[k], why);
         if Some(k) == bottom && bubble.is_none() {
             holes_left_open
                 .insert(0, hole(Some("the open bottom of the scan (longest boundary loop)".into())));
@@ -281,15 +288,7 @@ pub fn repair_scan(
     }
     for (k, bubble) in to_fill {
         let l = &loops[k];
-        let mut h = Hole {
-            boundary_vertices: l.len(),
-            diameter_mm: loop_diameter(m.positions(), l),
-            perimeter_mm: perim[k],
-            centroid: centroid(m.positions(), l),
-            patch_area_mm2: 0.0,
-            patch_triangles: 0,
-            left_open: None,
-        };
+        let mut h = Hole::of_loop(m.positions(), l, perim[k], None);
         match fill_hole(&mut m, l, &opts.hole_fill) {
             Ok(st) => {
                 h.patch_area_mm2 = st.patch_area_mm2;

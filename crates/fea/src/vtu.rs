@@ -20,7 +20,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use jawcad_core::{Provenance, Vector3};
+use jawcad_core::{xml_escape, Provenance, Vector3};
 
 use crate::{FeaError, StressField, TetMesh, TetOrder};
 
@@ -255,10 +255,6 @@ fn base64_encode(data: &[u8]) -> Vec<u8> {
         _ => {}
     }
     out
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// An XML comment may not contain `--` (XML 1.0, section 2.5).

@@ -231,27 +231,7 @@ fn attr<'a>(attrs: &'a [u8], key: &[u8]) -> Option<&'a [u8]> {
     None
 }
 
-/// Escapes text for XML element content or a quoted attribute value: the five markup characters as
-/// entities, newline, carriage return and tab as character references (so attribute values keep
-/// them), any other control character (not allowed in XML 1.0) as a space.
-pub(crate) fn xml_escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            '\n' => o.push_str("&#10;"),
-            '\r' => o.push_str("&#13;"),
-            '\t' => o.push_str("&#9;"),
-            c if c.is_control() => o.push(' '),
-            c => o.push(c),
-        }
-    }
-    o
-}
+pub(crate) use jawcad_core::xml_escape;
 
 /// Writes a 3MF package holding the mesh as one object; `header` becomes `Description` metadata.
 pub fn write_3mf(w: &mut dyn Write, mesh: &TriMesh, header: Option<&str>) -> std::io::Result<()> {

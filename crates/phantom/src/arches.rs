@@ -673,13 +673,7 @@ pub fn arches(opts: &ArchOptions) -> Result<ArchPair, PhantomError> {
     let start = start_isometry(&opts.start_pose);
     upper.transform(&start);
     let truth_iso = start.inverse();
-    let h = truth_iso.to_homogeneous();
-    let mut mat = [[0.0; 4]; 4];
-    for (r, row) in mat.iter_mut().enumerate() {
-        for (c, v) in row.iter_mut().enumerate() {
-            *v = h[(r, c)];
-        }
-    }
+    let mat = jawcad_core::isometry_to_rows(&truth_iso);
     let mut crowns = upper_crowns;
     crowns.extend(lower_crowns);
     Ok(ArchPair {
